@@ -1,0 +1,49 @@
+# mango-jax: one target per stage. Every target installs what it needs into .venv first.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+DEMO_OBJECT ?= contactdb+cylinder_small
+
+.PHONY: help install test demo assets hands objects gaussians sim pretrain data bench clean
+
+help:
+	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | data | bench"
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+demo: $(STAMP)
+	$(BIN)/python -m mango_jax demo --object $(DEMO_OBJECT)
+
+assets: $(STAMP)
+	$(BIN)/python -m mango_jax assets download --dest assets
+
+hands: $(STAMP)
+	$(BIN)/python -m mango_jax hands all
+
+objects: $(STAMP)
+	$(BIN)/python -m mango_jax objects decompose --all
+
+gaussians: $(STAMP)
+	$(BIN)/python -m mango_jax gaussians fit --all
+
+pretrain: $(STAMP)
+	$(BIN)/python -m mango_jax pretrain
+
+data: $(STAMP)
+	$(BIN)/python -m mango_jax data data
+
+bench: $(STAMP)
+	$(BIN)/python experiments/bench_fk.py
+
+clean:
+	rm -rf $(VENV) *.egg-info .pytest_cache

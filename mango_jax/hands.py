@@ -1,0 +1,566 @@
+"""Hands: URDF -> MJCF conversion, keypoints, and loading converted hands.
+
+A converted hand lives in ``hands_mjcf/<hand>/``:
+
+* ``hand.xml``   MJCF built with ``mujoco.MjSpec``. The URDF root link is mounted on six virtual
+  joints (slides x, y, z, then hinges about x, y, z, i.e. intrinsic XYZ Euler angles), so a grasp
+  ``q = (wrist translation [3], wrist rotation [3], joint angles [J])`` is exactly the model's qpos.
+  Links joined by fixed joints are merged into one body (inertias combined). Visual meshes are
+  group-2 geoms that do not collide (meshes read from the URDF's folder); collision is one fitted
+  primitive per link (group 3) that collides with objects only (contype 2 / conaffinity 1, so no
+  hand-hand pairs).
+* ``hand.json``  joint order, limits, link -> body table, kinematic graph, fit fidelity, repairs.
+* ``keypoints.npz``  K surface keypoints (farthest point sampling over the link surfaces at the
+  canonical pose): body index, body-frame position and normal.
+
+Mimic joints are kept as joints tied to their leader by an equality constraint; they occupy a
+qpos slot, and :func:`sample_q` sets them from their leader.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import json
+import logging
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from . import assets, collision, kinematics
+from .urdf import MOVING, HandError, Tree, link_surface, read_urdf
+
+log = logging.getLogger(__name__)
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+HANDS_DIR = REPO_ROOT / "hands_mjcf"
+FORMAT_VERSION = 1
+WRIST_JOINTS = ("wrist_tx", "wrist_ty", "wrist_tz", "wrist_rx", "wrist_ry", "wrist_rz")
+VISUAL_GROUP, COLLISION_GROUP = 2, 3
+# Collision bits: hand geoms collide with object geoms only (see module docstring).
+HAND_CONTYPE, HAND_CONAFFINITY = 2, 1
+
+
+@dataclasses.dataclass(frozen=True)
+class ConvertConfig:
+    n_keypoints: int = 256             # N in the paper
+    n_surface_samples: int = 20000     # dense samples that farthest point sampling chooses from
+    seed: int = 0
+    wrist_translation_bound: float = 0.5  # metres; bounds used for sampling wrist poses
+    min_mass: float = 1e-4             # kg; MuJoCo rejects massless moving bodies
+    fit: collision.FitConfig = collision.FitConfig()
+
+
+# ----------------------------------------------------------------------------- conversion
+
+def _tf(pos=None, rot=None) -> np.ndarray:
+    t = np.eye(4)
+    if rot is not None:
+        t[:3, :3] = rot
+    if pos is not None:
+        t[:3, 3] = pos
+    return t
+
+
+def _quat(rot: np.ndarray) -> np.ndarray:
+    x, y, z, w = Rotation.from_matrix(rot).as_quat()
+    q = np.array([w, x, y, z])
+    return q if q[0] >= 0 else -q
+
+
+def _r(a, n=9):
+    """Round for deterministic, diff-friendly MJCF text."""
+    return np.round(np.asarray(a, float), n) + 0.0
+
+
+def _combine_inertia(parts):
+    """Combine (mass, com [3], inertia about com [3,3]) in one frame (parallel axis theorem)."""
+    m = sum(p[0] for p in parts)
+    com = sum(p[0] * p[1] for p in parts) / m
+    inertia = np.zeros((3, 3))
+    for mi, ci, ii in parts:
+        d = ci - com
+        inertia += ii + mi * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+    return m, com, inertia
+
+
+def _repair_inertia(name, mass, inertia, surface, cfg, repairs):
+    """Return (mass, eigvals [3], rot [3,3]) MuJoCo accepts, logging what was changed."""
+    if mass is None or not np.isfinite(mass) or mass < cfg.min_mass:
+        repairs.append(f"{name}: mass {mass} below {cfg.min_mass} kg, set to {cfg.min_mass}")
+        mass = cfg.min_mass
+    ok = inertia is not None and np.all(np.isfinite(inertia))
+    if ok:
+        inertia = 0.5 * (inertia + inertia.T)
+        ev, vec = np.linalg.eigh(inertia)
+        ok = ev.min() > 0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9)
+    if not ok:
+        # Replace by the inertia of a solid box of the link's extents and mass.
+        ext = surface.extents if surface is not None else np.full(3, 0.02)
+        ext = np.maximum(ext, 1e-3)
+        ev = mass / 12.0 * np.array([ext[1]**2 + ext[2]**2, ext[0]**2 + ext[2]**2,
+                                     ext[0]**2 + ext[1]**2])
+        vec = np.eye(3)
+        repairs.append(f"{name}: inertia invalid for MuJoCo (non-positive or violating the "
+                       "triangle inequality), replaced by a solid box of the link's extents")
+    if np.linalg.det(vec) < 0:
+        vec[:, 2] *= -1
+    return mass, np.maximum(ev, 1e-12), vec
+
+
+def build_spec(tree: Tree, mjcf_dir: Path, cfg: ConvertConfig = ConvertConfig()):
+    """Build the MjSpec of a hand. Returns (spec, meta dict)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = tree.name or tree.path.stem
+    spec.compiler.degree = False
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.meshdir = os.path.relpath(tree.path.parent.resolve(), mjcf_dir.resolve())
+    repairs: list[str] = []
+
+    # Assign every link to a body: a moving joint starts a body, a fixed one merges into its parent.
+    # Bodies are named after their link, except that MuJoCo reserves the name 'world'.
+    bname = lambda n: f"{n}_link" if n == "world" else n
+    body_of = {tree.root: tree.root}
+    t_body_link = {tree.root: np.eye(4)}
+    body_parent = {tree.root: None}
+    body_joint = {}
+    for j in tree.joints:
+        if j.type in MOVING:
+            body_of[j.child] = j.child
+            t_body_link[j.child] = np.eye(4)
+            body_parent[j.child] = body_of[j.parent]
+            body_joint[j.child] = j
+        else:
+            body_of[j.child] = body_of[j.parent]
+            t_body_link[j.child] = t_body_link[j.parent] @ j.origin
+
+    surfaces = {n: link_surface(l) for n, l in tree.links.items()}
+    bodies = [tree.root] + [j.child for j in tree.joints if j.type in MOVING]
+    specs = {}
+    wrist = spec.worldbody.add_body(name=bname(tree.root))
+    for k, name in enumerate(WRIST_JOINTS):
+        axis = np.eye(3)[k % 3]
+        wrist.add_joint(name=name, type=(mujoco.mjtJoint.mjJNT_SLIDE if k < 3 else
+                                         mujoco.mjtJoint.mjJNT_HINGE),
+                        axis=axis, limited=mujoco.mjtLimited.mjLIMITED_FALSE)
+    specs[tree.root] = wrist
+    for name in bodies[1:]:
+        j = body_joint[name]
+        parent = body_of[j.parent]
+        t = t_body_link[j.parent] @ j.origin
+        b = specs[parent].add_body(name=bname(name), pos=_r(t[:3, 3]), quat=_r(_quat(t[:3, :3])))
+        b.add_joint(name=j.name, axis=_r(j.axis), range=_r([j.lower, j.upper]),
+                    type=(mujoco.mjtJoint.mjJNT_SLIDE if j.type == "prismatic"
+                          else mujoco.mjtJoint.mjJNT_HINGE),
+                    limited=(mujoco.mjtLimited.mjLIMITED_TRUE if j.type != "continuous"
+                             else mujoco.mjtLimited.mjLIMITED_FALSE))
+        specs[name] = b
+
+    # Inertials, merged per body.
+    for body in bodies:
+        parts = []
+        members = [n for n in tree.links if body_of.get(n) == body]
+        for n in members:
+            l = tree.links[n]
+            if l.mass is None or l.mass <= 0:
+                continue
+            t = t_body_link[n]
+            inertia = l.inertia if l.inertia is not None else np.zeros((3, 3))
+            parts.append((l.mass, t[:3, :3] @ l.com + t[:3, 3], t[:3, :3] @ inertia @ t[:3, :3].T))
+        if parts:
+            m, com, inertia = _combine_inertia(parts)
+        else:
+            m, com, inertia = None, np.zeros(3), None
+        surf = [surfaces[n].copy().apply_transform(t_body_link[n]) for n in members
+                if surfaces[n] is not None]
+        surf = trimesh.util.concatenate(surf) if surf else None
+        if m is None and surf is not None:
+            com = surf.centroid
+        m, ev, vec = _repair_inertia(body, m, inertia, surf, cfg, repairs)
+        b = specs[body]
+        b.explicitinertial = True
+        b.mass, b.ipos, b.iquat, b.inertia = float(_r(m)), _r(com), _r(_quat(vec)), _r(ev, 12)
+
+    # Visual geoms (meshes from the URDF folder) and one fitted collision primitive per link.
+    mesh_names: dict[tuple, str] = {}
+    fits = {}
+    for n in tree.links:
+        if n not in body_of:
+            continue
+        link, body, t = tree.links[n], specs[body_of[n]], t_body_link[n]
+        for i, g in enumerate(link.visuals):
+            tg = t @ g.origin
+            kw = dict(name=f"{n}_visual{i}", pos=_r(tg[:3, 3]), quat=_r(_quat(tg[:3, :3])),
+                      group=VISUAL_GROUP, contype=0, conaffinity=0, rgba=[0.75, 0.75, 0.8, 1])
+            if g.kind == "mesh":
+                key = (g.rel_path, tuple(_r(g.scale)))
+                if key not in mesh_names:
+                    mesh_names[key] = f"mesh{len(mesh_names)}_{Path(g.rel_path).stem}"
+                    spec.add_mesh(name=mesh_names[key], file=g.rel_path, scale=_r(g.scale))
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_names[key], **kw)
+            elif g.kind == "box":
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=_r(g.size / 2), **kw)
+            elif g.kind == "cylinder":
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                              size=_r([g.size[0], g.size[1] / 2, 0]), **kw)
+            else:
+                body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=_r([g.size[0], 0, 0]), **kw)
+        if surfaces[n] is None:
+            continue
+        p = collision.fit_primitive(surfaces[n], cfg.fit)
+        fits[n] = p
+        tp = t @ _tf(p.pos, Rotation.from_quat(np.roll(p.quat, -1)).as_matrix())
+        body.add_geom(name=f"{n}_collision", type=getattr(mujoco.mjtGeom, f"mjGEOM_{p.kind.upper()}"),
+                      size=_r(p.size), pos=_r(tp[:3, 3]), quat=_r(_quat(tp[:3, :3])),
+                      group=COLLISION_GROUP, contype=HAND_CONTYPE, conaffinity=HAND_CONAFFINITY,
+                      rgba=[0.2, 0.6, 0.9, 0.5])
+
+    for j in tree.joints:
+        if j.mimic:
+            leader, mult, off = j.mimic
+            spec.add_equality(type=mujoco.mjtEq.mjEQ_JOINT, name1=j.name, name2=leader,
+                              objtype=mujoco.mjtObj.mjOBJ_JOINT, data=[off, mult] + [0] * 10)
+    for r in repairs:
+        log.info("inertia repair: %s", r)
+
+    moving = [j for j in tree.joints if j.type in MOVING]
+    qpos_joints = [j.name for j in moving]
+    actuated = [n for n in qpos_joints if not next(j for j in moving if j.name == n).mimic]
+    if list(tree.actuated) != actuated:
+        log.info("joint order: MuJoCo's depth-first order %s differs from the URDF's %s",
+                 actuated, list(tree.actuated))
+    meta = dict(
+        format_version=FORMAT_VERSION,
+        name=mjcf_dir.name,
+        urdf=_urdf_ref(tree.path),
+        wrist_joints=list(WRIST_JOINTS),
+        joints=qpos_joints,
+        urdf_actuated_joints=list(tree.actuated),
+        mimic={j.name: list(j.mimic) for j in moving if j.mimic},
+        joint_lower=[j.lower for j in moving],
+        joint_upper=[j.upper for j in moving],
+        wrist_translation_bound=cfg.wrist_translation_bound,
+        bodies=[bname(b) for b in bodies],
+        links={n: dict(body=bname(body_of[n]), pos=_r(t_body_link[n][:3, 3]).tolist(),
+                       quat=_r(_quat(t_body_link[n][:3, :3])).tolist())
+               for n in tree.links if n in body_of},
+        collision={n: dict(kind=p.kind, mean_dist_mm=round(p.mean_dist_mm, 3),
+                           p95_dist_mm=round(p.p95_dist_mm, 3)) for n, p in fits.items()},
+        repairs=repairs,
+    )
+    return spec, meta
+
+
+def _urdf_ref(path: Path) -> str:
+    """The URDF's path relative to the asset root when it lies there (location independent)."""
+    try:
+        return str(path.resolve().relative_to(assets.asset_root().resolve()))
+    except (ValueError, assets.AssetError):
+        return str(path.resolve())
+
+
+def body_graph(parent: np.ndarray) -> np.ndarray:
+    """Graph distance in the kinematic tree between bodies. parent [nbody] -> [nbody, nbody]."""
+    n = len(parent)
+    adj = [[] for _ in range(n)]
+    for b in range(1, n):
+        adj[b].append(int(parent[b]))
+        adj[int(parent[b])].append(b)
+    dist = np.full((n, n), -1, np.int32)
+    for s in range(n):
+        dist[s, s] = 0
+        frontier = [s]
+        while frontier:
+            nxt = []
+            for u in frontier:
+                for v in adj[u]:
+                    if dist[s, v] < 0:
+                        dist[s, v] = dist[s, u] + 1
+                        nxt.append(v)
+            frontier = nxt
+    return dist
+
+
+def farthest_point_sampling(points: np.ndarray, k: int) -> np.ndarray:
+    """Indices [k] of a farthest point sample of points [n,3], starting farthest from the mean."""
+    if len(points) < k:
+        raise ValueError(f"need at least {k} points for farthest point sampling, got {len(points)}")
+    idx = np.empty(k, np.int64)
+    idx[0] = int(np.argmax(np.linalg.norm(points - points.mean(0), axis=1)))
+    d = np.linalg.norm(points - points[idx[0]], axis=1)
+    for i in range(1, k):
+        idx[i] = int(np.argmax(d))
+        d = np.minimum(d, np.linalg.norm(points - points[idx[i]], axis=1))
+    return idx
+
+
+def sample_keypoints(model: mujoco.MjModel, tree: Tree, meta: dict, cfg: ConvertConfig):
+    """Keypoints by FPS over the link surfaces at the canonical pose (joints at 0 within limits).
+
+    Returns dict(local [K,3], normal [K,3], body [K] int32) in body frames.
+    """
+    data = mujoco.MjData(model)
+    data.qpos[:] = canonical_qpos(model)
+    mujoco.mj_kinematics(model, data)
+    verts, faces, face_body, off = [], [], [], 0
+    for n, info in meta["links"].items():
+        surf = link_surface(tree.links[n])
+        if surf is None:
+            continue
+        b = model.body(info["body"]).id
+        t_body_link = _tf(info["pos"], Rotation.from_quat(np.roll(info["quat"], -1)).as_matrix())
+        t_world_body = _tf(data.xpos[b], data.xmat[b].reshape(3, 3))
+        m = surf.copy().apply_transform(t_world_body @ t_body_link)
+        verts.append(m.vertices)
+        faces.append(m.faces + off)
+        face_body.append(np.full(len(m.faces), b))
+        off += len(m.vertices)
+    if not verts:
+        raise HandError(f"no link of {tree.path} has visual or collision geometry to place "
+                        "keypoints on; add link meshes")
+    mesh = trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=False)
+    face_body = np.concatenate(face_body)
+    pts, fid = trimesh.sample.sample_surface(mesh, cfg.n_surface_samples, seed=cfg.seed)
+    sel = farthest_point_sampling(pts, cfg.n_keypoints)
+    body = face_body[fid[sel]].astype(np.int32)
+    normal_w = mesh.face_normals[fid[sel]]
+    rot = data.xmat[body].reshape(-1, 3, 3)
+    local = np.einsum("kji,kj->ki", rot, pts[sel] - data.xpos[body])
+    normal = np.einsum("kji,kj->ki", rot, normal_w)
+    return dict(local=local.astype(np.float32), normal=normal.astype(np.float32), body=body)
+
+
+def canonical_qpos(model: mujoco.MjModel) -> np.ndarray:
+    """Wrist at identity, every joint at 0 clipped into its range."""
+    q = np.zeros(model.nq)
+    lim = model.jnt_limited.astype(bool)
+    q[lim] = np.clip(0.0, model.jnt_range[lim, 0], model.jnt_range[lim, 1])
+    return q
+
+
+def _atomic_write(path: Path, data: bytes):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def convert(urdf_path: str | os.PathLike, out_dir: str | os.PathLike,
+            cfg: ConvertConfig = ConvertConfig()) -> Path:
+    """Convert a hand URDF into ``out_dir`` (hand.xml, hand.json, keypoints.npz)."""
+    out_dir = Path(out_dir)
+    tree = read_urdf(urdf_path)
+    spec, meta = build_spec(tree, out_dir, cfg)
+    rel_meshdir, spec.meshdir = spec.meshdir, str(tree.path.parent.resolve())
+    try:
+        model = spec.compile()
+    except Exception as e:
+        raise HandError(f"MuJoCo rejected the model built from {urdf_path}: {e}") from e
+    xml = _set_meshdir(spec.to_xml(), rel_meshdir)  # the written file stays relocatable
+    kp = sample_keypoints(model, tree, meta, cfg)
+    parent = model.body_parentid.copy()
+    meta["body_graph"] = body_graph(parent).tolist()
+    meta["n_keypoints"] = cfg.n_keypoints
+    import io
+    buf = io.BytesIO()
+    np.savez(buf, **kp)
+    _atomic_write(out_dir / "keypoints.npz", buf.getvalue())
+    _atomic_write(out_dir / "hand.json", (json.dumps(meta, indent=1) + "\n").encode())
+    _atomic_write(out_dir / "hand.xml", xml.encode())
+    return out_dir
+
+
+# ----------------------------------------------------------------------------- loading
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Hand:
+    """A converted hand, host side. Arrays used under jit are ``mjx_model`` and ``keypoints``.
+
+    Attributes:
+      nq: Q = 6 + number of hand joints; q is the model's qpos.
+      q_lower, q_upper: [Q] float32 sampling bounds (wrist translation +-bound, rotations +-pi).
+      joint_names: [Q] wrist joints then hand joints, in qpos order.
+      keypoints: kinematics.Keypoints with K entries.
+      body_graph: [nbody, nbody] int32 graph distance between bodies of the kinematic tree.
+    """
+    name: str
+    path: Path
+    meta: dict
+    mj_model: mujoco.MjModel
+    joint_names: tuple[str, ...]
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    keypoints: kinematics.Keypoints
+    body_graph: np.ndarray
+    mimic: tuple[tuple[int, int, float, float], ...]   # (qpos index, leader qpos index, mult, off)
+
+    @property
+    def nq(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def n_joints(self) -> int:
+        return self.nq - 6
+
+    @functools.cached_property
+    def mjx_model(self):
+        from mujoco import mjx
+        return mjx.put_model(self.mj_model)
+
+    @property
+    def xml_path(self) -> Path:
+        return self.path / "hand.xml"
+
+    def spec(self, visual: bool = False) -> mujoco.MjSpec:
+        """The hand's MjSpec; with ``visual=True`` the visual meshes are kept (needs assets)."""
+        return load_spec(self.path, visual=visual)
+
+
+def list_hands(root: Path = HANDS_DIR) -> list[str]:
+    """Names of converted hands in ``hands_mjcf/``."""
+    return sorted(p.name for p in root.iterdir() if (p / "hand.xml").is_file()) if root.is_dir() else []
+
+
+def _urdf_dir(path: Path, meta: dict) -> Path:
+    """Folder of the hand's URDF: via the asset root if it has the hand, else the stored path."""
+    try:
+        return assets.hand_urdf(path.name).parent
+    except (assets.AssetError, FileNotFoundError):
+        urdf = Path(meta["urdf"])
+        return (urdf if urdf.is_absolute() else assets.asset_root() / urdf).parent
+
+
+def load_spec(path: Path, visual: bool = False) -> mujoco.MjSpec:
+    meta = json.loads((path / "hand.json").read_text())
+    spec = mujoco.MjSpec.from_file(str(path / "hand.xml")) if visual else None
+    if visual:
+        spec.meshdir = str(_urdf_dir(path, meta))
+        return spec
+    # Without visuals: drop mesh geoms and assets so no mesh file is read (FK, MJX, simulation).
+    text = (path / "hand.xml").read_text()
+    spec = mujoco.MjSpec.from_string(_strip_visual_xml(text))
+    return spec
+
+
+def _set_meshdir(text: str, meshdir: str) -> str:
+    import xml.etree.ElementTree as ET
+    root = ET.fromstring(text)
+    root.find("compiler").set("meshdir", meshdir)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _strip_visual_xml(text: str) -> str:
+    import xml.etree.ElementTree as ET
+    root = ET.fromstring(text)
+    for parent in root.iter():
+        for child in list(parent):
+            if child.tag == "geom" and child.get("group") == str(VISUAL_GROUP):
+                parent.remove(child)
+            elif parent.tag == "asset" and child.tag == "mesh":
+                parent.remove(child)
+    comp = root.find("compiler")
+    if comp is not None and "meshdir" in comp.attrib:
+        del comp.attrib["meshdir"]
+    return ET.tostring(root, encoding="unicode")
+
+
+@functools.lru_cache(maxsize=None)
+def load_hand(name: str, root: Path = HANDS_DIR) -> Hand:
+    """Load a converted hand by name (``hands_mjcf/<name>``) or by folder path."""
+    path = Path(name) if os.sep in name else Path(root) / name
+    if not (path / "hand.xml").is_file():
+        raise HandError(f"unknown hand {name!r}: {path / 'hand.xml'} does not exist; known hands: "
+                        f"{list_hands(Path(root))}; convert a URDF with "
+                        "`python -m mango_jax.hands convert URDF`")
+    meta = json.loads((path / "hand.json").read_text())
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise HandError(f"{path} was written by another converter version; run `make hands`")
+    model = load_spec(path).compile()
+    kp = np.load(path / "keypoints.npz")
+    names = tuple(meta["wrist_joints"] + meta["joints"])
+    b = meta["wrist_translation_bound"]
+    lower = np.array([-b] * 3 + [-np.pi] * 3 + meta["joint_lower"], np.float32)
+    upper = np.array([b] * 3 + [np.pi] * 3 + meta["joint_upper"], np.float32)
+    mimic = tuple((names.index(j), names.index(m[0]), m[1], m[2]) for j, m in meta["mimic"].items())
+    return Hand(name=path.name, path=path, meta=meta, mj_model=model, joint_names=names,
+                q_lower=lower, q_upper=upper,
+                keypoints=kinematics.Keypoints(local=kp["local"], normal=kp["normal"],
+                                               body=kp["body"]),
+                body_graph=np.asarray(meta["body_graph"], np.int32), mimic=mimic)
+
+
+def contact_prior(hand: Hand) -> np.ndarray | None:
+    """Per-keypoint contact prior c [K] in [0, 1] (graspdata stage), or None if not made yet."""
+    p = hand.path / "contact_prior.npy"
+    return np.load(p).astype(np.float32) if p.is_file() else None
+
+
+def check_q(hand: Hand, q, name: str = "q") -> np.ndarray:
+    """Validate a host-side q [..., Q]: shape, finiteness, joint limits. Returns float32 array."""
+    q = np.asarray(q, np.float32)
+    if q.shape[-1:] != (hand.nq,):
+        raise ValueError(f"{name} for hand {hand.name!r} must have shape [..., {hand.nq}] "
+                         f"(6 wrist + {hand.n_joints} joints), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f"{name} contains NaN or inf at indices {np.argwhere(~np.isfinite(q))[:5].tolist()}")
+    j = q[..., 6:]
+    lo, hi = hand.q_lower[6:] - 1e-4, hand.q_upper[6:] + 1e-4
+    bad = (j < lo) | (j > hi)
+    if np.any(bad):
+        k = int(np.argwhere(bad)[0][-1])
+        raise ValueError(f"{name}: joint {hand.joint_names[6 + k]!r} = {j.reshape(-1, j.shape[-1])[0, k]:.4f}"
+                         f" outside its limits [{hand.q_lower[6 + k]:.4f}, {hand.q_upper[6 + k]:.4f}]; "
+                         "clip q into the limits")
+    return q
+
+
+# ----------------------------------------------------------------------------- CLI
+
+def convert_all(out_root: Path = HANDS_DIR, names: list[str] | None = None,
+                cfg: ConvertConfig = ConvertConfig()) -> list[Path]:
+    names = names or assets.list_hands()
+    done = []
+    for n in names:
+        out = convert(assets.hand_urdf(n), Path(out_root) / n, cfg)
+        print(f"converted {n} -> {out}", flush=True)
+        done.append(out)
+    return done
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m mango_jax.hands",
+                                description="Convert hand URDFs into hands_mjcf/<hand>/")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    a = sub.add_parser("convert", help="convert one URDF (path) into OUT (default hands_mjcf/<stem>)")
+    a.add_argument("urdf")
+    a.add_argument("--out", default=None)
+    b = sub.add_parser("all", help="convert every hand under the asset root into hands_mjcf/")
+    b.add_argument("--out", default=str(HANDS_DIR))
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    try:
+        if args.cmd == "convert":
+            out = Path(args.out) if args.out else HANDS_DIR / Path(args.urdf).stem
+            print(convert(args.urdf, out))
+        else:
+            convert_all(Path(args.out))
+    except (HandError, assets.AssetError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""Forward kinematics from MJX and hand keypoints P_e(q), jit and vmap friendly.
+
+All functions take one configuration; ``jax.vmap`` adds the batch (``in_axes=(None, None, 0)``).
+Frames: world = the object frame; ``q`` is the hand model's qpos (see :mod:`mango_jax.hands`).
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+from mujoco import mjx
+
+
+@struct.dataclass
+class Keypoints:
+    """Hand surface keypoints, tied to bodies. local [K,3] and normal [K,3] in body frames,
+    body [K] int32 MuJoCo body ids."""
+    local: jax.Array
+    normal: jax.Array
+    body: jax.Array
+
+
+def fk(model: mjx.Model, q: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Body poses. q [Q] -> (xpos [nbody,3], xmat [nbody,3,3]) in the world (object) frame."""
+    data = mjx.make_data(model).replace(qpos=jnp.asarray(q, jnp.float32))
+    data = mjx.kinematics(model, data)
+    return data.xpos, data.xmat
+
+
+def keypoints_world(model: mjx.Model, kp: Keypoints, q: jax.Array) -> jax.Array:
+    """P_e(q): keypoint positions. q [Q] -> [K,3] metres, world frame."""
+    xpos, xmat = fk(model, q)
+    return xpos[kp.body] + jnp.einsum("kij,kj->ki", xmat[kp.body], kp.local)
+
+
+def keypoints_and_normals(model: mjx.Model, kp: Keypoints, q: jax.Array):
+    """q [Q] -> (positions [K,3], outward surface normals [K,3]) in the world frame."""
+    xpos, xmat = fk(model, q)
+    rot = xmat[kp.body]
+    return (xpos[kp.body] + jnp.einsum("kij,kj->ki", rot, kp.local),
+            jnp.einsum("kij,kj->ki", rot, kp.normal))
+
+
+def apply_mimic(hand, q: jax.Array) -> jax.Array:
+    """Set mimic joints from their leaders: q [..., Q] -> [..., Q] (no-op without mimic joints)."""
+    for idx, leader, mult, off in hand.mimic:
+        q = q.at[..., idx].set(mult * q[..., leader] + off)
+    return q
+
+
+def sample_q(key: jax.Array, hand, shape: tuple[int, ...] = ()) -> jax.Array:
+    """Uniform q within the hand's sampling bounds (mimic joints follow their leaders).
+
+    Returns [*shape, Q] float32.
+    """
+    lo, hi = jnp.asarray(hand.q_lower), jnp.asarray(hand.q_upper)
+    q = jax.random.uniform(key, (*shape, hand.nq), minval=lo, maxval=hi)
+    return apply_mimic(hand, q)
