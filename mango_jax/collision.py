@@ -105,7 +105,7 @@ def fit_primitive(mesh: trimesh.Trimesh, cfg: FitConfig = FitConfig()) -> Primit
         radial = np.linalg.norm(rel - np.outer(rel @ long_axis, long_axis), axis=1)
         for pc in cfg.radius_percentiles:
             r = max(float(np.percentile(radial, pc)), 1e-4)
-            h = max(extents[order[0]] / 2 - r, 0.0)
+            h = max(extents[order[0]] / 2 - r, 1e-4)  # MuJoCo needs a positive half-length
             cands.append(("capsule", np.array([r, h, 0.0]), rot))
     if "sphere" in cfg.kinds:
         dist = np.linalg.norm(pts - centre, axis=1)
