@@ -5,10 +5,16 @@ Frames: world = the object frame; ``q`` is the hand model's qpos (see :mod:`mang
 """
 from __future__ import annotations
 
+import contextlib
+import io
+
 import jax
 import jax.numpy as jnp
 from flax import struct
-from mujoco import mjx
+
+# mjx prints a notice on stdout when its optional Warp backend is absent; keep stdout clean.
+with contextlib.redirect_stdout(io.StringIO()):
+    from mujoco import mjx
 
 
 @struct.dataclass
