@@ -31,7 +31,7 @@ hands: $(STAMP)
 	$(BIN)/python -m mango_jax hands all
 
 objects: $(STAMP)
-	$(BIN)/python -m mango_jax objects decompose --all
+	OMP_NUM_THREADS=1 $(BIN)/python -m mango_jax objects decompose --all --out mango_jax/data/convex
 
 gaussians: $(STAMP)
 	$(BIN)/python -m mango_jax gaussians fit --all
