@@ -308,12 +308,13 @@ def sample_keypoints(model: mujoco.MjModel, tree: Tree, meta: dict, cfg: Convert
     data = mujoco.MjData(model)
     data.qpos[:] = canonical_qpos(model)
     mujoco.mj_kinematics(model, data)
+    allowed = set(keypoint_bodies(model.body_parentid))
     verts, faces, face_body, off = [], [], [], 0
     for n, info in meta["links"].items():
         surf = link_surface(tree.links[n])
-        if surf is None:
-            continue
         b = model.body(info["body"]).id
+        if surf is None or b not in allowed:
+            continue
         t_body_link = _tf(info["pos"], Rotation.from_quat(np.roll(info["quat"], -1)).as_matrix())
         t_world_body = _tf(data.xpos[b], data.xmat[b].reshape(3, 3))
         m = surf.copy().apply_transform(t_world_body @ t_body_link)
@@ -334,6 +335,27 @@ def sample_keypoints(model: mujoco.MjModel, tree: Tree, meta: dict, cfg: Convert
     local = np.einsum("kji,kj->ki", rot, pts[sel] - data.xpos[body])
     normal = np.einsum("kji,kj->ki", rot, normal_w)
     return dict(local=local.astype(np.float32), normal=normal.astype(np.float32), body=body)
+
+
+def keypoint_bodies(parent: np.ndarray) -> list[int]:
+    """Bodies that carry keypoints: the first body where the kinematic tree branches (the palm)
+    and everything below it. Bodies before it (a forearm or wrist chain carried by the URDF) are
+    arm, not hand: area-uniform sampling would otherwise spend most keypoints on a large forearm.
+    A tree that never branches keeps every body. parent [nbody] (body 0 = world).
+    """
+    n = len(parent)
+    children = [[c for c in range(1, n) if parent[c] == b] for b in range(n)]
+    b = 1
+    while len(children[b]) == 1:
+        b = children[b][0]
+    if not children[b]:  # a single chain
+        return list(range(1, n))
+    keep, stack = [], [b]
+    while stack:
+        u = stack.pop()
+        keep.append(u)
+        stack += children[u]
+    return sorted(keep)
 
 
 def canonical_qpos(model: mujoco.MjModel) -> np.ndarray:
@@ -373,6 +395,7 @@ def convert(urdf_path: str | os.PathLike, out_dir: str | os.PathLike,
     parent = model.body_parentid.copy()
     meta["body_graph"] = body_graph(parent).tolist()
     meta["n_keypoints"] = cfg.n_keypoints
+    meta["keypoint_bodies"] = [model.body(b).name for b in keypoint_bodies(parent)]
     import io
     buf = io.BytesIO()
     np.savez(buf, **kp)

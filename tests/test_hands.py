@@ -82,6 +82,13 @@ def test_keypoints(name):
     assert kp.local.shape == (256, 3) and kp.normal.shape == (256, 3) and kp.body.shape == (256,)
     np.testing.assert_allclose(np.linalg.norm(kp.normal, axis=1), 1.0, atol=1e-4)
     assert kp.body.min() >= 1 and kp.body.max() < hand.mj_model.nbody
+    allowed = hands.keypoint_bodies(hand.mj_model.body_parentid)
+    assert set(kp.body.tolist()) <= set(allowed)
+    # Every fingertip (leaf body) gets keypoints: the arm chain above the palm is excluded.
+    parent = hand.mj_model.body_parentid
+    leaves = [b for b in allowed if not any(parent[c] == b for c in range(1, len(parent)))]
+    counts = np.bincount(kp.body, minlength=len(parent))
+    assert all(counts[b] >= 3 for b in leaves), {hand.mj_model.body(b).name: counts[b] for b in leaves}
     # Farthest point sampling spreads points: the minimum pairwise gap at the canonical pose is
     # far above that of 256 random surface samples would be (which collide at ~0 mm).
     q0 = hands.canonical_qpos(hand.mj_model).astype(np.float32)
@@ -113,6 +120,15 @@ def test_body_graph_and_collision_filter(name):
     # Fidelity was measured for every link with a surface and is reported.
     fid = [c["mean_dist_mm"] for c in hand.meta["collision"].values()]
     assert len(fid) == len(col) and max(fid) < 15.0
+
+
+def test_keypoints_skip_the_arm_chain():
+    # shadowhand's URDF carries a forearm and two wrist links before the palm branches.
+    hand = hands.load_hand("shadowhand")
+    names = {hand.mj_model.body(int(b)).name for b in hand.keypoints.body}
+    assert "palm" in names and "forearm" not in names
+    assert hand.meta["keypoint_bodies"][0] == "palm"
+    assert hands.keypoint_bodies(hands.load_hand("allegro").mj_model.body_parentid)[0] == 1
 
 
 def test_make_hands_is_reproducible(tmp_path):
