@@ -1,0 +1,500 @@
+"""Hand-agnostic grasp synthesis by annealed energy minimisation (DexGraspNet style).
+
+The energy of a grasp ``q`` [Q] with contact keypoints ``c`` [n_contacts] (indices into the
+hand's contact candidates) is, after Wang et al. 2023 (DexGraspNet) and Liu et al. 2021::
+
+    E = E_fc + w_dis E_dis + w_pen E_pen + w_spen E_spen + w_joints E_joints
+
+* ``E_fc``: differentiable force closure, ``|| G n ||^2`` with ``G = [I; [x_i]x]`` over the
+  contacts ``x_i`` (relative to the object centre) and the object's inward surface normals ``n_i``
+  there: zero when the unit contact forces along the normals balance in force and torque.
+* ``E_dis``: sum of |signed distance| of the contact keypoints to the object surface (metres).
+* ``E_pen``: object surface points inside the hand's collision primitives (the geometry the
+  simulator collides with) plus hand keypoints inside the object, summed depths (metres).
+* ``E_spen``: self-penetration, keypoints of non-adjacent links closer than a margin.
+* ``E_joints``: joint-limit violation (radians).
+
+Optimiser (one ``lax.scan`` inside one jit, ``vmap`` over grasps): DexGraspNet's annealing.
+Each step takes an RMSProp-normalised gradient step (every coordinate moves by about ``s``,
+with ``s`` proportional to the temperature), resamples each contact with probability
+``switch_prob`` and accepts the proposal by the Metropolis rule at temperature
+``T = T0 * decay^(t // decay_every)``. No Langevin noise is added (as in DexGraspNet's code);
+the randomness is in the initialisation and the contact switching.
+
+Everything hand-specific is derived from the hand model (:func:`hand_geometry`), never from its
+name: contact candidates are keypoints whose outward normal faces the *grasp centre* (the
+centroid of the fingertip keypoints, fingertips = keypoints on leaf bodies of the kinematic tree,
+at the mid-range pose) within the fingers' reach of it; the palm approach axis is from the
+root-body keypoint nearest that centre to the centre. Object geometry (:func:`object_geometry`)
+is a signed-distance grid built on the host from surface samples (sign from the convex
+decomposition the simulator uses) plus a fixed set of surface points: fixed-size arrays, so one compile serves every object of a hand.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+from scipy.spatial import cKDTree
+
+from . import kinematics
+
+# MuJoCo geom type ids of the primitives the hand converter fits.
+_SPHERE, _CAPSULE, _CYLINDER, _BOX = (int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+                                      int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_BOX))
+_COLLISION_GROUP = 3  # hands.COLLISION_GROUP (not imported: hands imports heavy converter code)
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthConfig:
+    """One setting for every hand (benchmark rule). Lengths in metres, angles in radians."""
+    n_iter: int = 3000                # annealing steps
+    n_contacts: int = 4               # contact keypoints per grasp
+    step_size: float = 0.005          # normalised step at T0 (DexGraspNet)
+    temp_start: float = 18.0          # T0 (DexGraspNet)
+    temp_decay: float = 0.95
+    decay_every: int = 30             # DexGraspNet: 50 of 6000 steps; T ends at 0.1 here
+    ema_decay: float = 0.98           # RMSProp decay of the squared gradient
+    switch_prob: float = 0.25         # per contact and step (DexGraspNet 0.5 with 2x the steps)
+    w_dis: float = 100.0
+    w_pen: float = 100.0
+    w_spen: float = 10.0
+    w_joints: float = 1.0
+    spen_margin: float = 0.01         # keypoints of non-adjacent links keep this apart
+    candidate_cos: float = 0.3        # normal within ~73 deg of the direction to the grasp centre
+    ref_close: float = 0.5            # reference pose for candidates: open + ref_close * (mid - open)
+    # initialisation
+    init_dist: tuple[float, float] = (0.01, 0.05)    # palm point beyond the object's support plane
+    init_close: tuple[float, float] = (0.0, 0.5)     # joints: open pose + u * (mid - open)
+    init_joint_noise: float = 0.05                   # fraction of each joint's range (std)
+    init_tilt: float = 0.2                           # std of a random tilt of the approach (rad)
+    # object geometry
+    grid_res: int = 80                # signed-distance grid, grid_res^3 nodes (cube)
+    grid_margin: float = 0.03
+    n_sdf_samples: int = 30000        # surface samples the grid is built from
+    n_object_points: int = 1024       # surface points tested against the hand primitives
+
+
+# ----------------------------------------------------------------------------- object side
+
+@struct.dataclass
+class ObjectGeometry:
+    """Object arrays for the energies, object frame, metres.
+
+    grid [R,R,R] signed distance (negative inside) at nodes ``origin + voxel * (i, j, k)``;
+    origin [3]; voxel []; points [P,3] surface samples; centre [3] surface centroid.
+    """
+    grid: jax.Array
+    origin: jax.Array
+    voxel: jax.Array
+    points: jax.Array
+    centre: jax.Array
+
+
+def hull_planes(hulls) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Outward face planes (normals [F,3], offsets [F]) of convex pieces (trimesh meshes)."""
+    out = []
+    for h in hulls:
+        v = np.asarray(h.vertices, np.float64)
+        f = np.asarray(h.faces)
+        n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-15)
+        off = np.einsum("fj,fj->f", n, v[f[:, 0]])
+        if np.mean(v @ n.T - off[None] <= 1e-9) < 0.99:   # inward-wound hull: flip
+            n, off = -n, -off
+        out.append((n, off))
+    return out
+
+
+def object_geometry(points: np.ndarray, hulls, cfg: SynthConfig = SynthConfig(),
+                    seed: int = 0) -> ObjectGeometry:
+    """Build the object's arrays on the host.
+
+    points [N,3] area-uniform surface samples (N >= cfg.n_object_points, ideally
+    ``cfg.n_sdf_samples``); hulls: the object's convex decomposition (trimesh pieces, the
+    geometry the simulator collides with). |distance| = to the nearest surface sample; sign =
+    inside any hull. Mesh normals are not trusted for the sign: repaired meshes with cracks or
+    filled holes can carry flipped patches, and one flipped patch would turn the far field
+    "inside".
+    """
+    points = np.asarray(points, np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"object_geometry: points must be [N,3], got {points.shape}")
+    if len(points) < cfg.n_object_points or not np.isfinite(points).all():
+        raise ValueError(f"object_geometry: need >= {cfg.n_object_points} finite surface samples, "
+                         f"got {len(points)}")
+    planes = hull_planes(hulls)
+    if not planes:
+        raise ValueError("object_geometry: no convex hulls given; pass "
+                         "objects.convex_decomposition(obj)")
+    r = cfg.grid_res
+    lo = points.min(0) - cfg.grid_margin
+    hi = points.max(0) + cfg.grid_margin
+    voxel = float((hi - lo).max() / (r - 1))
+    lo = 0.5 * (lo + hi) - 0.5 * voxel * (r - 1)   # centre the cube on the object's box
+    ax = lo[None] + voxel * np.arange(r)[:, None]
+    nodes = np.stack(np.meshgrid(ax[:, 0], ax[:, 1], ax[:, 2], indexing="ij"), -1).reshape(-1, 3)
+    d, _ = cKDTree(points).query(nodes, k=1)
+    inside = np.zeros(len(nodes), bool)
+    for n, off in planes:
+        inside |= np.all(nodes @ n.T <= off[None], axis=1)
+    grid = np.where(inside, -d, d).reshape(r, r, r)
+    rng = np.random.default_rng(seed)
+    sel = rng.choice(len(points), cfg.n_object_points, replace=False)
+    return ObjectGeometry(grid=jnp.asarray(grid, jnp.float32), origin=jnp.asarray(lo, jnp.float32),
+                          voxel=jnp.asarray(voxel, jnp.float32),
+                          points=jnp.asarray(points[sel], jnp.float32),
+                          centre=jnp.asarray(points.mean(0), jnp.float32))
+
+
+def stack_objects(geoms: list[ObjectGeometry]) -> ObjectGeometry:
+    """Stack geometries of several objects along a new leading axis [O, ...]."""
+    return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *geoms)
+
+
+def sdf(og: ObjectGeometry, x: jax.Array) -> jax.Array:
+    """Signed distance of points x [...,3] to the object (metres, negative inside).
+
+    Trilinear in the grid; outside the grid, distance to the clamped point is added.
+    """
+    r = og.grid.shape[0]
+    u = (x - og.origin) / og.voxel
+    uc = jnp.clip(u, 0.0, r - 1.0)
+    outside = _norm((u - uc) * og.voxel) - 1e-6
+    i0 = jnp.clip(jnp.floor(uc), 0, r - 2).astype(jnp.int32)
+    f = uc - i0
+    val = 0.0
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                w = ((f[..., 0] if dx else 1 - f[..., 0]) * (f[..., 1] if dy else 1 - f[..., 1])
+                     * (f[..., 2] if dz else 1 - f[..., 2]))
+                val = val + w * og.grid[i0[..., 0] + dx, i0[..., 1] + dy, i0[..., 2] + dz]
+    return val + outside
+
+
+def sdf_normal(og: ObjectGeometry, x: jax.Array) -> jax.Array:
+    """Outward unit normal at points x [...,3] -> [...,3]: central differences of the SDF over
+    one voxel (smoother than the piecewise-linear gradient, and no second derivatives)."""
+    h = og.voxel * jnp.eye(3)
+    g = jnp.stack([sdf(og, x + h[i]) - sdf(og, x - h[i]) for i in range(3)], -1)
+    return g / jnp.sqrt(jnp.sum(g * g, -1, keepdims=True) + 1e-12)
+
+
+def _norm(v: jax.Array) -> jax.Array:
+    """Euclidean norm over the last axis with a finite gradient at 0."""
+    return jnp.sqrt(jnp.sum(v * v, -1) + 1e-12)
+
+
+# ----------------------------------------------------------------------------- hand side
+
+@struct.dataclass
+class HandGeometry:
+    """Arrays derived from a hand model for the energies and the initialisation.
+
+    candidates [C] int32 keypoint indices allowed as contacts; geom_body [Gh] int32,
+    geom_type [Gh] int32, geom_size [Gh,3], geom_pos [Gh,3], geom_mat [Gh,3,3] collision
+    primitives in body frames; spen_thr [K,K] per-pair self-penetration margin (0 = ignored);
+    palm_point [3], approach [3] (unit) in the root body frame; q_open [Q], q_mid [Q];
+    q_lower [Q], q_upper [Q] joint limits (wrist entries unbounded).
+    """
+    candidates: jax.Array
+    geom_body: jax.Array
+    geom_type: jax.Array
+    geom_size: jax.Array
+    geom_pos: jax.Array
+    geom_mat: jax.Array
+    spen_thr: jax.Array
+    palm_point: jax.Array
+    approach: jax.Array
+    q_open: jax.Array
+    q_mid: jax.Array
+    q_lower: jax.Array
+    q_upper: jax.Array
+
+
+def _keypoints_at(model: mujoco.MjModel, hand, q: np.ndarray):
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    kp = hand.keypoints
+    body = np.asarray(kp.body)
+    rot = data.xmat[body].reshape(-1, 3, 3)
+    pos = data.xpos[body] + np.einsum("kij,kj->ki", rot, np.asarray(kp.local))
+    nrm = np.einsum("kij,kj->ki", rot, np.asarray(kp.normal))
+    return pos, nrm
+
+
+def reference_poses(hand) -> tuple[np.ndarray, np.ndarray]:
+    """(q_open, q_mid) [Q]: wrist at identity; joints at 0 clipped into range / at mid-range."""
+    lo, hi = np.asarray(hand.q_lower, np.float64), np.asarray(hand.q_upper, np.float64)
+    q_open = np.zeros(hand.nq)
+    q_open[6:] = np.clip(0.0, lo[6:], hi[6:])
+    q_mid = q_open.copy()
+    q_mid[6:] = 0.5 * (lo[6:] + hi[6:])
+    return q_open, q_mid
+
+
+def hand_geometry(hand, cfg: SynthConfig = SynthConfig()) -> HandGeometry:
+    """Derive contact candidates, palm frame, collision primitives and margins from the model."""
+    model = hand.mj_model
+    kp_body = np.asarray(hand.keypoints.body)
+    q_open, q_mid = reference_poses(hand)
+    q_ref = q_open + cfg.ref_close * (q_mid - q_open)
+    pos, nrm = _keypoints_at(model, hand, q_ref)
+    parent = model.body_parentid
+    has_child = np.zeros(model.nbody, bool)
+    has_child[parent[1:]] = True
+    leaf_body = ~has_child
+    leaf = leaf_body[kp_body] & (kp_body > 1)
+    if not leaf.any():
+        raise ValueError(f"hand {hand.name!r}: no keypoints on leaf links (fingertips); "
+                         "the hand needs moving fingers for grasp synthesis")
+    # Palm bodies: ancestors (inclusive) of at least two leaf bodies, i.e. where fingers branch.
+    n_leaves = np.zeros(model.nbody, int)
+    for b in np.nonzero(leaf_body)[0]:
+        while b > 0:
+            n_leaves[b] += 1
+            b = parent[b]
+    palm = (n_leaves[kp_body] >= 2) | (kp_body == 1)
+    # Grasp centre: halfway between the fingertip centroid and the palm point nearest to it.
+    tips = pos[leaf].mean(0)
+    on_palm = np.nonzero(palm)[0]
+    p = on_palm[np.argmin(np.linalg.norm(pos[on_palm] - tips, axis=1))]
+    palm_point = pos[p]
+    centre = 0.5 * (tips + palm_point)
+    to_c = centre - pos
+    dist = np.linalg.norm(to_c, axis=1)
+    reach = dist[~palm].max()
+    cos = np.einsum("kj,kj->k", nrm, to_c) / np.maximum(dist, 1e-9)
+    cand = np.nonzero((cos > cfg.candidate_cos) & (dist <= reach))[0]
+    if len(cand) < cfg.n_contacts:
+        raise ValueError(f"hand {hand.name!r}: only {len(cand)} contact candidates; lower "
+                         "SynthConfig.candidate_cos")
+    # The root body sits at the origin with identity rotation (wrist q = 0), so world = root frame.
+    approach = (centre - palm_point) / np.linalg.norm(centre - palm_point)
+
+    g = np.nonzero(model.geom_group == _COLLISION_GROUP)[0]
+    types = model.geom_type[g]
+    bad = set(types.tolist()) - {_SPHERE, _CAPSULE, _CYLINDER, _BOX}
+    if bad:
+        raise ValueError(f"hand {hand.name!r}: collision geom types {sorted(bad)} unsupported; "
+                         "use sphere, capsule, cylinder or box primitives")
+    mats = np.stack([_quat_to_mat(qq) for qq in model.geom_quat[g]]) if len(g) else np.zeros((0, 3, 3))
+
+    # Self-penetration margins: non-adjacent links only, never above the distance the two
+    # keypoints have at the reference poses (so the open and mid poses cost nothing).
+    gd = np.asarray(hand.body_graph)[kp_body][:, kp_body]
+    d_ref = np.full((len(kp_body),) * 2, np.inf)
+    for q in (q_open, q_mid):
+        pq, _ = _keypoints_at(model, hand, q)
+        d_ref = np.minimum(d_ref, np.linalg.norm(pq[:, None] - pq[None], axis=-1))
+    thr = np.where(gd >= 2, np.minimum(cfg.spen_margin, d_ref), 0.0)
+    f32 = lambda a: jnp.asarray(a, jnp.float32)
+    return HandGeometry(candidates=jnp.asarray(cand, jnp.int32), geom_body=jnp.asarray(model.geom_bodyid[g], jnp.int32),
+                        geom_type=jnp.asarray(types, jnp.int32), geom_size=f32(model.geom_size[g]),
+                        geom_pos=f32(model.geom_pos[g]), geom_mat=f32(mats), spen_thr=f32(thr),
+                        palm_point=f32(palm_point), approach=f32(approach), q_open=f32(q_open),
+                        q_mid=f32(q_mid), q_lower=f32(hand.q_lower), q_upper=f32(hand.q_upper))
+
+
+def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, np.asarray(q, np.float64))
+    return m.reshape(3, 3)
+
+
+# ----------------------------------------------------------------------------- energies
+
+def _primitive_sdf(gtype, size, p):
+    """Signed distance of local points p [P,3] to one primitive (MuJoCo size convention)."""
+    sphere = _norm(p) - size[0]
+    z = jnp.clip(p[:, 2], -size[1], size[1])
+    capsule = _norm(p - jnp.stack([0 * z, 0 * z, z], -1)) - size[0]
+    rad = jnp.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2 + 1e-12)
+    dc = jnp.stack([rad - size[0], jnp.abs(p[:, 2]) - size[1]], -1)
+    cylinder = _norm(jnp.maximum(dc, 0.0)) + jnp.minimum(dc.max(-1), 0.0)
+    db = jnp.abs(p) - size
+    box = _norm(jnp.maximum(db, 0.0)) + jnp.minimum(db.max(-1), 0.0)
+    return jnp.select([gtype == _SPHERE, gtype == _CAPSULE, gtype == _CYLINDER], [sphere, capsule, cylinder], box)
+
+
+def force_closure(x: jax.Array, n: jax.Array) -> jax.Array:
+    """E_fc = ||sum_i n_i||^2 + ||sum_i x_i x n_i||^2 for contacts x [C,3], normals n [C,3]."""
+    f = n.sum(0)
+    t = jnp.cross(x, n).sum(0)
+    return jnp.sum(f * f) + jnp.sum(t * t)
+
+
+def energy_terms(model, kp: kinematics.Keypoints, hg: HandGeometry, og: ObjectGeometry,
+                 q: jax.Array, contacts: jax.Array, hand_mimic=()) -> dict:
+    """All energy terms of one grasp. q [Q], contacts [n_contacts] indices into hg.candidates."""
+    xpos, xmat = kinematics.fk(model, q)
+    rot = xmat[kp.body]
+    pts = xpos[kp.body] + jnp.einsum("kij,kj->ki", rot, kp.local)          # [K,3]
+    cx = pts[hg.candidates[contacts]]                                      # [n,3]
+    cd = sdf(og, cx)
+    n_in = -sdf_normal(og, cx)
+    e_fc = force_closure(cx - og.centre, n_in)
+    e_dis = jnp.sum(jnp.abs(cd))
+    # Object points in the hand's collision primitives.
+    gr = jnp.einsum("gij,gjk->gik", xmat[hg.geom_body], hg.geom_mat)        # [Gh,3,3]
+    gp = xpos[hg.geom_body] + jnp.einsum("gij,gj->gi", xmat[hg.geom_body], hg.geom_pos)
+    local = jnp.einsum("gji,gpj->gpi", gr, og.points[None] - gp[:, None])  # [Gh,P,3]
+    d_geom = jax.vmap(_primitive_sdf)(hg.geom_type, hg.geom_size, local)   # [Gh,P]
+    pen_obj = jnp.sum(jax.nn.relu(-d_geom))
+    d_kp = sdf(og, pts)
+    pen_kp = jnp.sum(jax.nn.relu(-d_kp))
+    diff = pts[:, None] - pts[None]
+    dpp = jnp.sqrt(jnp.sum(diff * diff, -1) + 1e-12)
+    e_spen = 0.5 * jnp.sum(jax.nn.relu(hg.spen_thr - dpp))
+    j = q[6:]
+    e_joints = jnp.sum(jax.nn.relu(j - hg.q_upper[6:]) + jax.nn.relu(hg.q_lower[6:] - j))
+    depth = jnp.maximum(jnp.max(jax.nn.relu(-d_geom)), jnp.max(jax.nn.relu(-d_kp)))
+    return dict(fc=e_fc, dis=e_dis, pen=pen_obj + pen_kp, spen=e_spen, joints=e_joints,
+                max_depth=depth, max_contact_dist=jnp.max(jnp.abs(cd)))
+
+
+def total_energy(terms: dict, cfg: SynthConfig) -> jax.Array:
+    return (terms["fc"] + cfg.w_dis * terms["dis"] + cfg.w_pen * terms["pen"]
+            + cfg.w_spen * terms["spen"] + cfg.w_joints * terms["joints"])
+
+
+# ----------------------------------------------------------------------------- initialisation
+
+def _rotation_between(a: jax.Array, b: jax.Array) -> jax.Array:
+    """Rotation [3,3] taking unit a to unit b (any valid one when antiparallel)."""
+    v = jnp.cross(a, b)
+    c = jnp.dot(a, b)
+    # Antiparallel: rotate by pi about an axis perpendicular to a.
+    perp = jnp.where(jnp.abs(a[0]) < 0.9, jnp.array([1.0, 0, 0]), jnp.array([0, 1.0, 0]))
+    perp = jnp.cross(a, perp)
+    perp = perp / jnp.linalg.norm(perp)
+    flip = 2 * jnp.outer(perp, perp) - jnp.eye(3)
+    vx = _skew(v)
+    r = jnp.eye(3) + vx + vx @ vx / (1 + jnp.maximum(c, -1 + 1e-6))
+    return jnp.where(c < -1 + 1e-6, flip, r)
+
+
+def _skew(v):
+    return jnp.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def _axis_angle(axis_angle: jax.Array) -> jax.Array:
+    th = jnp.sqrt(jnp.sum(axis_angle ** 2) + 1e-18)
+    k = _skew(axis_angle / th)
+    return jnp.eye(3) + jnp.sin(th) * k + (1 - jnp.cos(th)) * k @ k
+
+
+def euler_xyz(r: jax.Array) -> jax.Array:
+    """Intrinsic XYZ Euler angles [3] (the wrist hinges) of r = Rx(a) Ry(b) Rz(c) [3,3]."""
+    return jnp.stack([jnp.arctan2(-r[1, 2], r[2, 2]), jnp.arcsin(jnp.clip(r[0, 2], -1.0, 1.0)),
+                      jnp.arctan2(-r[0, 1], r[0, 0])])
+
+
+def init_grasp(key: jax.Array, hg: HandGeometry, og: ObjectGeometry, cfg: SynthConfig,
+               mimic=()) -> jax.Array:
+    """A random initial q [Q]: palm facing the object from a random direction, just outside it."""
+    kd, kroll, ktilt, kdist, kclose, knoise = jax.random.split(key, 6)
+    d = jax.random.normal(kd, (3,))
+    d = d / jnp.linalg.norm(d)                       # approach from the object centre outwards
+    r = _rotation_between(hg.approach, -d)          # palm approach axis points at the object
+    r = _axis_angle(-d * jax.random.uniform(kroll, (), maxval=2 * jnp.pi)) @ r
+    r = _axis_angle(cfg.init_tilt * jax.random.normal(ktilt, (3,))) @ r
+    support = jnp.max((og.points - og.centre) @ d)
+    dist = jax.random.uniform(kdist, (), minval=cfg.init_dist[0], maxval=cfg.init_dist[1])
+    t = og.centre + d * (support + dist) - r @ hg.palm_point
+    u = jax.random.uniform(kclose, (), minval=cfg.init_close[0], maxval=cfg.init_close[1])
+    rng = hg.q_upper[6:] - hg.q_lower[6:]
+    j = hg.q_open[6:] + u * (hg.q_mid[6:] - hg.q_open[6:])
+    j = j + cfg.init_joint_noise * rng * jax.random.normal(knoise, j.shape)
+    j = jnp.clip(j, hg.q_lower[6:], hg.q_upper[6:])
+    q = jnp.concatenate([t, euler_xyz(r), j])
+    return _mimic(q, mimic)
+
+
+def _mimic(q, mimic):
+    for idx, leader, mult, off in mimic:
+        q = q.at[..., idx].set(mult * q[..., leader] + off)
+    return q
+
+
+# ----------------------------------------------------------------------------- optimiser
+
+@struct.dataclass
+class SynthResult:
+    """q [B,Q] final grasps (joints clipped into limits); contacts [B,n_contacts] keypoint
+    indices; energy [B]; terms: dict of [B] energy terms at q (fc, dis, pen, spen, joints,
+    max_depth, max_contact_dist); accept_rate [B]."""
+    q: jax.Array
+    contacts: jax.Array
+    energy: jax.Array
+    terms: dict
+    accept_rate: jax.Array
+
+
+def make_synth_fn(hand, cfg: SynthConfig = SynthConfig()):
+    """Build ``synth(model, hg, og, keys [B]) -> SynthResult`` (jitted) for one hand.
+
+    ``model`` is ``hand.mjx_model`` and ``hg = hand_geometry(hand, cfg)``; ``og`` is one
+    ObjectGeometry (every grasp on the same object) and each grasp gets its own key. The hand's
+    topology and cfg are static; one compile per (hand, batch size) serves every object.
+    """
+    mimic = tuple(hand.mimic)
+    kp = kinematics.Keypoints(local=jnp.asarray(hand.keypoints.local, jnp.float32),
+                              normal=jnp.asarray(hand.keypoints.normal, jnp.float32),
+                              body=jnp.asarray(hand.keypoints.body, jnp.int32))
+
+    def energy(model, hg, og, q, c):
+        terms = energy_terms(model, kp, hg, og, _mimic(q, mimic), c)
+        return total_energy(terms, cfg), terms
+
+    def project(q, hg):
+        # Joint limits by projection after every step; E_joints is then 0 and only reported.
+        return _mimic(q.at[6:].set(jnp.clip(q[6:], hg.q_lower[6:], hg.q_upper[6:])), mimic)
+
+    def one(model, hg, og, key):
+        k_init, k_c, k_loop = jax.random.split(key, 3)
+        q = project(init_grasp(k_init, hg, og, cfg, mimic), hg)
+        n_cand = hg.candidates.shape[0]
+        c = jax.random.randint(k_c, (cfg.n_contacts,), 0, n_cand)
+        vg = jax.value_and_grad(lambda q, c: energy(model, hg, og, q, c), has_aux=True)
+        terms0 = jax.eval_shape(lambda: energy(model, hg, og, q, c)[1])
+        terms0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), terms0)
+
+        def step(carry, t):
+            # Step 0 only evaluates the initial state (e = inf, g = 0: one compiled energy).
+            q, c, e, g, terms, ema, key, acc = carry
+            key, k_sw, k_new, k_acc = jax.random.split(key, 4)
+            temp = cfg.temp_start * cfg.temp_decay ** (t // cfg.decay_every)
+            s = cfg.step_size * temp / cfg.temp_start
+            ema = cfg.ema_decay * ema + (1 - cfg.ema_decay) * g * g
+            q2 = project(q - s * g / (jnp.sqrt(ema) + 1e-6), hg)
+            sw = (jax.random.uniform(k_sw, (cfg.n_contacts,)) < cfg.switch_prob) & (t > 0)
+            c2 = jnp.where(sw, jax.random.randint(k_new, (cfg.n_contacts,), 0, n_cand), c)
+            (e2, terms2), g2 = vg(q2, c2)
+            ok = (jax.random.uniform(k_acc) < jnp.exp((e - e2) / temp)) & jnp.isfinite(e2)
+            ok = ok & jnp.all(jnp.isfinite(g2))
+            pick = lambda a, b: jax.tree_util.tree_map(lambda x, y: jnp.where(ok, x, y), a, b)
+            return (pick(q2, q), pick(c2, c), pick(e2, e), pick(g2, g), pick(terms2, terms), ema,
+                    key, acc + ok.astype(jnp.float32)), None
+
+        carry = (q, c, jnp.asarray(jnp.inf), jnp.zeros_like(q), terms0, jnp.zeros_like(q),
+                 k_loop, jnp.zeros(()))
+        (q, c, e, _, terms, _, _, acc), _ = jax.lax.scan(step, carry, jnp.arange(cfg.n_iter + 1))
+        return SynthResult(q=q, contacts=hg.candidates[c], energy=e, terms=terms,
+                           accept_rate=(acc - 1) / cfg.n_iter)
+
+    return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0)))
+
+
+def synthesize(hand, og: ObjectGeometry, key: jax.Array, n: int,
+               cfg: SynthConfig = SynthConfig(), synth_fn=None, hg: HandGeometry | None = None
+               ) -> SynthResult:
+    """Synthesise n grasps of ``hand`` on one object. Convenience wrapper (host side)."""
+    synth_fn = synth_fn or make_synth_fn(hand, cfg)
+    hg = hg if hg is not None else hand_geometry(hand, cfg)
+    return synth_fn(hand.mjx_model, hg, og, jax.random.split(key, n))
