@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OBJECT ?= contactdb+cylinder_small
 
-.PHONY: help install test demo assets hands objects gaussians sim pretrain data bench clean
+.PHONY: help install test demo assets hands objects gaussians sim pretrain data baseline bench clean
 
 help:
 	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | data | bench"
@@ -41,6 +41,11 @@ pretrain: $(STAMP)
 
 data: $(STAMP)
 	$(BIN)/python -m mango_jax data data
+	$(BIN)/python -m mango_jax data priors
+
+baseline: $(STAMP)
+	$(BIN)/python -m mango_jax data baseline
+	$(BIN)/python -m mango_jax data report
 
 bench: $(STAMP)
 	$(BIN)/python experiments/bench_fk.py
