@@ -1,0 +1,694 @@
+"""Pretraining of the morpho-kinematic robot encoder (paper Sec. III-D): data, step, loop, metrics.
+
+Data: each step takes one seen hand (round robin; the list is the ``hands.<split>`` entry of
+``mango_jax/data/splits/benchmark.json``) and ``batch_size`` pairs ``(q1, q2)`` drawn uniformly
+within the hand's bounds, wrist pose included (:func:`mango_jax.kinematics.sample_q`), turned
+into keypoints by MJX forward kinematics on the device. Every hand has K keypoints, so the
+batch has the same shapes for every hand: the train step compiles once, the sampler once per hand.
+
+Step: ``train_step(state, batch) -> (state, metrics)``, pure and jitted. ``L_pre = L_morph +
+kin_weight * L_kin`` (paper: kin_weight = 1). With ``no_kin`` (the paper's "w/o kinematic
+awareness" ablation) the encoder gets gradients from L_morph only; the decoder is still fitted,
+on ``stop_gradient(Phi)``, as a probe, so both encoders get the same reconstruction metric.
+
+Loop: tqdm progress, orbax checkpoints in ``<workdir>/checkpoints`` (resumed automatically),
+resolved config in ``<workdir>/config.json``, log lines in ``<workdir>/metrics.jsonl``.
+
+CLI::
+
+    python -m mango_jax.pretrain [train] --workdir runs/pretrain --config.steps=20000
+    python -m mango_jax.pretrain train --workdir runs/pretrain_nokin --config.no_kin=true
+    python -m mango_jax.pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin
+    python -m mango_jax.pretrain export --workdir runs/pretrain --out robot_encoder.msgpack
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import json
+import os
+import sys
+import tempfile
+import time
+import typing
+from pathlib import Path
+from typing import Any, Callable
+
+import flax.serialization
+import flax.struct
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from jax.scipy.spatial.transform import Rotation
+
+from . import assets, hands, kinematics
+from .robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame, RobotEncoder,
+                            chain_code, chain_index, contact_weights, kin_loss, match_ranks,
+                            morph_loss, param_count)
+
+__all__ = [
+    "PretrainConfig", "PairBatch", "TrainState", "HandSampler", "apply_overrides", "config_to_dict",
+    "config_from_dict", "make_sampler", "init_state", "make_train_step", "loss_fn", "train",
+    "evaluate", "load_checkpoint", "export_release", "load_release", "make_encode_fn", "main",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class PretrainConfig:
+    """Pretraining hyperparameters. The paper gives tau, alpha, D and the loss; the optimiser
+    settings follow DRO's pretraining (Adam, lr 1e-4, batch 32), which the paper builds on."""
+    encoder: EncoderConfig = EncoderConfig()
+    decoder: DecoderConfig = DecoderConfig()
+    tau: float = 0.1                 # contrastive temperature (paper)
+    alpha: float = 0.1               # contact-weight floor (paper)
+    kin_weight: float = 1.0          # L_pre = L_morph + kin_weight * L_kin (paper: 1)
+    no_kin: bool = False             # ablation: encoder trained without L_kin
+    batch_size: int = 32             # pairs per step (all of one hand)
+    pair_max_angle: float = 0.0      # 0: q1, q2 independent (paper). > 0 (radians): q2's wrist
+                                     # orientation is q1's turned by <= this angle (DRO: pi/6)
+    lr: float = 1e-4
+    grad_clip: float = 0.0           # global-norm clip; 0 = off
+    steps: int = 30000
+    seed: int = 0
+    split: str = "seen"              # benchmark.json hands entry used for training
+    train_hands: tuple[str, ...] = ()  # subset of that split (tests); empty = the whole split
+    log_every: int = 100
+    ckpt_every: int = 2000
+    keep_checkpoints: int = 2
+    time_limit_s: float = 0.0        # stop (with a checkpoint) after this much wall time; 0 = off
+    eval_pairs: int = 64             # configuration pairs per hand in evaluate()
+    eval_seed: int = 12345
+
+
+# Fields that may change between a run and its resumption (they do not change the model).
+_RESUMABLE = {"steps", "log_every", "ckpt_every", "keep_checkpoints", "eval_pairs", "eval_seed",
+              "time_limit_s"}
+
+
+# ------------------------------------------------------------------------------------ config
+
+def _hints(cls) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _parse_value(text: str, typ, key: str):
+    origin = typing.get_origin(typ)
+    try:
+        if typ is bool:
+            low = text.strip().lower()
+            if low not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError(text)
+            return low in ("true", "1", "yes")
+        if typ in (int, float, str):
+            return typ(text)
+        if origin is tuple:
+            (elem, *rest) = typing.get_args(typ)
+            items = [t for t in text.replace("(", "").replace(")", "").split(",") if t.strip()]
+            return tuple(_parse_value(t.strip(), elem, key) for t in items)
+    except ValueError:
+        raise ValueError(f"config key {key!r}: cannot read {text!r} as {typ}") from None
+    raise ValueError(f"config key {key!r}: unsupported type {typ}")
+
+
+def apply_overrides(cfg, overrides: dict[str, str] | list[str]):
+    """Return ``cfg`` with dotted overrides applied: ``{"encoder.k": "16"}`` or ``["steps=10"]``.
+
+    Values are strings parsed by the field's type (bool: true/false; tuples: comma-separated).
+    An unknown key raises ValueError listing the valid keys.
+    """
+    if isinstance(overrides, (list, tuple)):
+        pairs = {}
+        for item in overrides:
+            key, sep, val = item.partition("=")
+            if not sep:
+                raise ValueError(f"override {item!r} is not of the form key=value")
+            pairs[key] = val
+        overrides = pairs
+    for key, text in overrides.items():
+        cfg = _set(cfg, key.split("."), text, key)
+    return cfg
+
+
+def _set(cfg, path: list[str], text: str, full: str):
+    names = [f.name for f in dataclasses.fields(cfg)]
+    if path[0] not in names:
+        raise ValueError(f"unknown config key {full!r}; valid keys: {sorted(_flat_keys(cfg))}")
+    typ = _hints(type(cfg))[path[0]]
+    cur = getattr(cfg, path[0])
+    if dataclasses.is_dataclass(cur):
+        if len(path) == 1:
+            raise ValueError(f"config key {full!r} is a group; set one of its fields "
+                             f"({', '.join(f'{full}.{f.name}' for f in dataclasses.fields(cur))})")
+        return dataclasses.replace(cfg, **{path[0]: _set(cur, path[1:], text, full)})
+    if len(path) > 1:
+        raise ValueError(f"unknown config key {full!r}; valid keys: {sorted(_flat_keys(cfg))}")
+    return dataclasses.replace(cfg, **{path[0]: _parse_value(text, typ, full)})
+
+
+def _flat_keys(cfg, prefix: str = "") -> list[str]:
+    out = []
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        out += _flat_keys(v, f"{prefix}{f.name}.") if dataclasses.is_dataclass(v) else [prefix + f.name]
+    return out
+
+
+def config_to_dict(cfg) -> dict:
+    """Nested plain dict (JSON-ready) of a config dataclass."""
+    return dataclasses.asdict(cfg)
+
+
+def config_from_dict(d: dict, cls=PretrainConfig):
+    """Inverse of :func:`config_to_dict`; unknown keys raise ValueError."""
+    hints, kwargs = _hints(cls), {}
+    for key, val in d.items():
+        if key not in hints:
+            raise ValueError(f"unknown key {key!r} in saved {cls.__name__}; valid: {sorted(hints)}")
+        typ = hints[key]
+        if dataclasses.is_dataclass(typ):
+            val = config_from_dict(val, typ)
+        elif typing.get_origin(typ) is tuple:
+            val = tuple(val)
+        kwargs[key] = val
+    return cls(**kwargs)
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def split_hands(split: str) -> list[str]:
+    """Hand names of a ``hands`` entry of the benchmark split file (``seen``, ``unseen``)."""
+    table = assets.load_splits().get("hands", {})
+    if split not in table or not isinstance(table[split], list):
+        valid = [k for k, v in table.items() if isinstance(v, list)]
+        raise ValueError(f"unknown hands split {split!r} in {assets.SPLITS_PATH}; valid: {valid}")
+    return list(table[split])
+
+
+def training_hands(cfg: PretrainConfig) -> list[str]:
+    """The hands this config trains on; refuses any hand outside the split (e.g. unseen ones)."""
+    allowed = split_hands(cfg.split)
+    names = list(cfg.train_hands) or allowed
+    bad = [n for n in names if n not in allowed]
+    if bad:
+        raise ValueError(f"train_hands {bad} are not in the benchmark split hands.{cfg.split} "
+                         f"({allowed}); unseen hands must never be used for pretraining")
+    return names
+
+
+# ------------------------------------------------------------------------------------ data
+
+@flax.struct.dataclass
+class PairBatch:
+    """One step of data: B configuration pairs of one hand.
+
+    p1, p2: [B, K, 3] keypoints (metres, world); code1, code2: [B, K, S, 4] chain codes;
+    palm1, palm2: PalmFrame [B]; weights: [K] contact weights (mean 1).
+    """
+    p1: jax.Array
+    p2: jax.Array
+    code1: jax.Array
+    code2: jax.Array
+    palm1: PalmFrame
+    palm2: PalmFrame
+    weights: jax.Array
+
+
+@flax.struct.dataclass
+class HandArrays:
+    """Per-hand device arrays the sampler needs (jit arguments, not closures)."""
+    model: Any                      # mjx.Model
+    keypoints: kinematics.Keypoints
+    chain: jax.Array                # [K, S] int32 qpos addresses (-1 = empty)
+    q_lower: jax.Array              # [Q]
+    q_upper: jax.Array              # [Q]
+    weights: jax.Array              # [K]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class HandSampler:
+    """A hand's arrays plus its jitted pair sampler ``sample(key, arrays) -> PairBatch``."""
+    name: str
+    arrays: HandArrays
+    sample: Callable[[jax.Array, HandArrays], PairBatch]
+
+    def __call__(self, key: jax.Array) -> PairBatch:
+        return self.sample(key, self.arrays)
+
+
+def _palm_body(hand) -> int:
+    """Body carrying the wrist DoF (qpos 0..5): its frame is the palm frame of the decoder."""
+    m = hand.mj_model
+    n_wrist = hand.nq - hand.n_joints
+    j = int(np.flatnonzero(np.asarray(m.jnt_qposadr) == n_wrist - 1)[0])
+    return int(m.jnt_bodyid[j])
+
+
+def make_sampler(hand, cfg: PretrainConfig, batch_size: int | None = None) -> HandSampler:
+    """Build the on-device pair sampler of one hand.
+
+    The contact prior is read here: uniform weights while ``hands.contact_prior`` is None,
+    ``(c + alpha) / mean(c + alpha)`` once the graspdata stage has written it.
+    """
+    m = hand.mj_model
+    n_wrist = hand.nq - hand.n_joints
+    chain = chain_index(m.body_parentid, m.jnt_bodyid, m.jnt_qposadr, hand.keypoints.body,
+                        n_wrist, cfg.decoder.chain_depth)
+    k = int(np.shape(hand.keypoints.body)[0])
+    arrays = HandArrays(
+        model=hand.mjx_model,
+        keypoints=jax.tree_util.tree_map(jnp.asarray, hand.keypoints),
+        chain=jnp.asarray(chain), q_lower=jnp.asarray(hand.q_lower),
+        q_upper=jnp.asarray(hand.q_upper),
+        weights=jnp.asarray(contact_weights(hands.contact_prior(hand), k, cfg.alpha)))
+    sample = functools.partial(_sample_pairs, hand=hand, batch_size=batch_size or cfg.batch_size,
+                               pair_max_angle=cfg.pair_max_angle)
+    return HandSampler(name=hand.name, arrays=arrays, sample=sample)
+
+
+@functools.partial(jax.jit, static_argnames=("hand", "batch_size", "pair_max_angle"))
+def _sample_pairs(key: jax.Array, arr: HandArrays, *, hand, batch_size: int,
+                  pair_max_angle: float = 0.0) -> PairBatch:
+    """B pairs (q1, q2) ~ sample_q of ``hand`` -> PairBatch. Module-level jit, so every
+    make_sampler of the same (hand, B) reuses one compiled program."""
+    palm = _palm_body(hand)
+    n_wrist = hand.nq - hand.n_joints
+
+    def one(q):
+        xpos, xmat = kinematics.fk(arr.model, q)
+        p = xpos[arr.keypoints.body] + jnp.einsum("kij,kj->ki", xmat[arr.keypoints.body],
+                                                  arr.keypoints.local)
+        code = chain_code(q, arr.chain, arr.q_lower, arr.q_upper)
+        return p, code, PalmFrame(rot=xmat[palm], pos=xpos[palm])
+
+    q = kinematics.sample_q(key, hand, (2, batch_size))                     # [2, B, Q]
+    if pair_max_angle > 0:
+        # The wrist hinges are intrinsic XYZ Euler angles (hands.py): turn q1's orientation by a
+        # random rotation of angle <= pair_max_angle and write it back as q2's wrist angles.
+        k_axis, k_angle = jax.random.split(jax.random.fold_in(key, 1))
+        axis = jax.random.normal(k_axis, (batch_size, 3))
+        axis = axis / jnp.linalg.norm(axis, axis=-1, keepdims=True)
+        angle = jax.random.uniform(k_angle, (batch_size, 1), maxval=pair_max_angle)
+        r1 = Rotation.from_euler("XYZ", q[0, :, n_wrist - 3:n_wrist])
+        r2 = Rotation.from_rotvec(axis * angle) * r1
+        q = q.at[1, :, n_wrist - 3:n_wrist].set(r2.as_euler("XYZ"))
+    p, code, frame = jax.vmap(jax.vmap(one))(q)
+    return PairBatch(p1=p[0], p2=p[1], code1=code[0], code2=code[1],
+                     palm1=jax.tree_util.tree_map(lambda x: x[0], frame),
+                     palm2=jax.tree_util.tree_map(lambda x: x[1], frame),
+                     weights=arr.weights)
+
+
+# ------------------------------------------------------------------------------------ model
+
+@flax.struct.dataclass
+class TrainState:
+    """step: [] int32 (steps done); params: {'encoder', 'decoder'}; opt_state: optax state."""
+    step: jax.Array
+    params: Any
+    opt_state: Any
+
+
+def networks(cfg: PretrainConfig) -> tuple[RobotEncoder, FkDecoder]:
+    return (RobotEncoder(cfg.encoder),
+            FkDecoder(cfg.decoder, length_scale=cfg.encoder.length_scale))
+
+
+def make_optimizer(cfg: PretrainConfig) -> optax.GradientTransformation:
+    chain = [optax.clip_by_global_norm(cfg.grad_clip)] if cfg.grad_clip > 0 else []
+    return optax.chain(*chain, optax.adam(cfg.lr))
+
+
+def init_params(key: jax.Array, cfg: PretrainConfig, n_keypoints: int) -> dict:
+    enc, dec = networks(cfg)
+    k_enc, k_dec = jax.random.split(key)
+    pts = jnp.zeros((1, n_keypoints, 3), jnp.float32) + jnp.linspace(0, 0.1, n_keypoints)[:, None]
+    p_enc = enc.init(k_enc, pts)
+    phi = jnp.zeros((1, n_keypoints, cfg.encoder.dim), jnp.float32)
+    code = jnp.zeros((1, n_keypoints, cfg.decoder.chain_depth, 4), jnp.float32)
+    palm = PalmFrame(rot=jnp.eye(3)[None], pos=jnp.zeros((1, 3)))
+    p_dec = dec.init(k_dec, phi, code, palm)
+    return {"encoder": p_enc, "decoder": p_dec}
+
+
+def init_state(key: jax.Array, cfg: PretrainConfig, n_keypoints: int) -> TrainState:
+    """Fresh TrainState, committed to the default device like the train step's outputs
+    (uncommitted inputs would make the first and second train steps compile separately)."""
+    def make(key):
+        params = init_params(key, cfg, n_keypoints)
+        return TrainState(step=jnp.zeros((), jnp.int32), params=params,
+                          opt_state=make_optimizer(cfg).init(params))
+    return jax.device_put(jax.jit(make)(key), jax.devices()[0])
+
+
+def loss_fn(params: dict, batch: PairBatch, cfg: PretrainConfig) -> tuple[jax.Array, dict]:
+    """L_pre on a batch (mean over pairs) and its metrics. Returns (loss [], metrics)."""
+    enc, dec = networks(cfg)
+    b = batch.p1.shape[0]
+    phi = enc.apply(params["encoder"], jnp.concatenate([batch.p1, batch.p2], axis=0))
+    phi1, phi2 = phi[:b], phi[b:]
+    l_morph = morph_loss(phi1, phi2, batch.p1, cfg.tau).mean()
+    phi_d1, phi_d2 = (jax.lax.stop_gradient(phi1), jax.lax.stop_gradient(phi2)) if cfg.no_kin \
+        else (phi1, phi2)
+    p2_hat = dec.apply(params["decoder"], phi_d1, batch.code2, batch.palm2)   # D_fk(Phi1, q2)
+    p1_hat = dec.apply(params["decoder"], phi_d2, batch.code1, batch.palm1)   # D_fk(Phi2, q1)
+    l_kin = kin_loss(p1_hat, batch.p1, p2_hat, batch.p2, batch.weights).mean()
+    loss = l_morph + cfg.kin_weight * l_kin
+    err = 0.5 * (jnp.linalg.norm(p1_hat - batch.p1, axis=-1).mean()
+                 + jnp.linalg.norm(p2_hat - batch.p2, axis=-1).mean())
+    ranks = match_ranks(phi1, phi2)
+    metrics = dict(loss=loss, l_morph=l_morph, l_kin=l_kin, recon_mm=1e3 * err,
+                   top1=jnp.mean(ranks == 1), mean_rank=jnp.mean(ranks))
+    return loss, metrics
+
+
+def model_config(cfg: PretrainConfig) -> PretrainConfig:
+    """``cfg`` with the run-length/logging fields reset: the static key of the compiled step, so
+    that runs differing only in those fields (e.g. a resumed run with more steps) share it."""
+    defaults = PretrainConfig()
+    return dataclasses.replace(cfg, **{k: getattr(defaults, k) for k in _RESUMABLE})
+
+
+@functools.partial(jax.jit, static_argnames=("cfg",), donate_argnums=0)
+def _train_step(state: TrainState, batch: PairBatch, cfg: PretrainConfig):
+    tx = make_optimizer(cfg)
+    (_, metrics), grads = jax.value_and_grad(loss_fn, has_aux=True)(state.params, batch, cfg)
+    updates, opt_state = tx.update(grads, state.opt_state, state.params)
+    params = optax.apply_updates(state.params, updates)
+    metrics["grad_norm"] = jnp.sqrt(sum(jnp.sum(jnp.square(g)) for g in jax.tree_util.tree_leaves(grads)))
+    return TrainState(step=state.step + 1, params=params, opt_state=opt_state), metrics
+
+
+def make_train_step(cfg: PretrainConfig) -> Callable[[TrainState, PairBatch], tuple[TrainState, dict]]:
+    """Jitted pure step ``(state, batch) -> (state, metrics)``; ``state`` is donated."""
+    return functools.partial(_train_step, cfg=model_config(cfg))
+
+
+# ------------------------------------------------------------------------------------ loop
+
+def _checkpoint_manager(workdir: Path, cfg: PretrainConfig):
+    import orbax.checkpoint as ocp
+    # Synchronous saves: the state's buffers are donated to the next step right after saving.
+    options = ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints, create=True,
+                                           enable_async_checkpointing=False)
+    return ocp.CheckpointManager((workdir / "checkpoints").resolve(), options=options)
+
+
+def _check_resumable(workdir: Path, cfg: PretrainConfig) -> None:
+    path = workdir / "config.json"
+    if not path.is_file():
+        return
+    old = json.loads(path.read_text())
+    new = json.loads(json.dumps(config_to_dict(cfg)))
+    diff = sorted(k for k in set(old) | set(new) if k not in _RESUMABLE and old.get(k) != new.get(k))
+    if diff:
+        raise ValueError(f"{workdir} holds a run with a different config (differs in {diff}); "
+                         "resume with the same settings or pass a new --workdir")
+
+
+def _restore(mngr, target: TrainState) -> TrainState:
+    import orbax.checkpoint as ocp
+    step = mngr.latest_step()
+    return mngr.restore(step, args=ocp.args.StandardRestore(target))
+
+
+def _to_host(metrics: dict) -> dict:
+    return {k: float(v) for k, v in jax.device_get(metrics).items()}
+
+
+def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True) -> dict:
+    """Train (or resume) until ``cfg.steps``. Returns a summary dict (last metrics, timing).
+
+    A killed run restarts from its latest checkpoint in ``workdir`` with the same data stream:
+    the data key of step s is ``fold_in(key(seed), s)`` and the hand is ``s % n_hands``.
+    With ``time_limit_s`` the loop checkpoints and returns once that much time has passed since
+    its first step (compilation included); rerunning the same command continues the run.
+    """
+    import orbax.checkpoint as ocp
+    from tqdm import tqdm
+
+    workdir = Path(workdir)
+    names = training_hands(cfg)
+    _check_resumable(workdir, cfg)
+    _atomic_write_text(workdir / "config.json", json.dumps(config_to_dict(cfg), indent=1) + "\n")
+
+    samplers = [make_sampler(hands.load_hand(n), cfg) for n in names]
+    n_kp = {int(s.arrays.keypoints.body.shape[0]) for s in samplers}
+    if len(n_kp) != 1:
+        raise ValueError(f"training hands have different keypoint counts {n_kp}; reconvert them "
+                         "with one n_keypoints (`make hands`)")
+    key = jax.random.key(cfg.seed)
+    k_init, k_data = jax.random.split(key)
+    state = init_state(k_init, cfg, n_kp.pop())
+    mngr = _checkpoint_manager(workdir, cfg)
+    resumed = mngr.latest_step() is not None
+    if resumed:
+        state = _restore(mngr, state)
+    start = int(state.step)
+    step_fn = make_train_step(cfg)
+    log_path = workdir / "metrics.jsonl"
+    print(f"pretrain: workdir {workdir.resolve()} | hands {names} | devices {jax.devices()} | "
+          f"params {param_count(state.params['encoder'])} encoder + "
+          f"{param_count(state.params['decoder'])} decoder | "
+          f"{'resumed at step ' + str(start) if resumed else 'from scratch'} -> {cfg.steps}",
+          flush=True)
+
+    acc, n_acc, last, t_mark, s_mark = None, 0, {}, None, start
+    t_start, stopped = time.perf_counter(), False
+    t_first = None
+    bar = tqdm(total=cfg.steps, initial=start, disable=not progress, dynamic_ncols=True,
+               desc="pretrain" + (" (no_kin)" if cfg.no_kin else ""))
+    for s in range(start, cfg.steps):
+        batch = samplers[s % len(samplers)](jax.random.fold_in(k_data, s))
+        state, m = step_fn(state, batch)
+        acc = m if acc is None else jax.tree_util.tree_map(jnp.add, acc, m)
+        n_acc += 1
+        done = s + 1
+        if t_mark is None and done - start >= min(len(samplers), cfg.steps - start):
+            # Every hand's sampler and the step have compiled: start the clock here.
+            jax.block_until_ready(state.step)
+            t_mark = t_first = time.perf_counter()
+            s_mark = s_first = done
+        if done % cfg.log_every == 0 or done == cfg.steps:
+            last = {k: v / n_acc for k, v in _to_host(acc).items()}
+            now = time.perf_counter()
+            if t_mark is not None and done > s_mark:
+                last["steps_per_s"] = (done - s_mark) / max(now - t_mark, 1e-9)
+                t_mark, s_mark = now, done
+            acc, n_acc = None, 0
+            last["step"] = done
+            with open(log_path, "a") as f:
+                f.write(json.dumps(last) + "\n")
+            bar.set_postfix({k: f"{last[k]:.4g}" for k in
+                             ("loss", "l_morph", "l_kin", "top1", "recon_mm", "steps_per_s")
+                             if k in last})
+        out_of_time = cfg.time_limit_s > 0 and time.perf_counter() - t_start > cfg.time_limit_s
+        if done % cfg.ckpt_every == 0 or done == cfg.steps or out_of_time:
+            mngr.save(done, args=ocp.args.StandardSave(state), force=True)
+        bar.update(1)
+        if out_of_time:
+            stopped = True
+            break
+    bar.close()
+    mngr.wait_until_finished()
+    summary = dict(last)
+    if t_first is not None and int(state.step) > s_first:
+        jax.block_until_ready(state.step)
+        summary["train_steps_per_s"] = (int(state.step) - s_first) / (time.perf_counter() - t_first)
+    summary["step"] = int(state.step)
+    summary["resumed_from"] = start if resumed else None
+    summary["stopped_by_time_limit"] = stopped
+    summary["wall_s"] = time.perf_counter() - t_start
+    mngr.close()
+    return summary
+
+
+# ------------------------------------------------------------------------------------ loading
+
+def load_checkpoint(workdir: str | os.PathLike, step: int | None = None) -> tuple[PretrainConfig, dict, int]:
+    """(config, params {'encoder', 'decoder'}, step) of a run directory (latest step by default)."""
+    import orbax.checkpoint as ocp
+    workdir = Path(workdir)
+    if not (workdir / "config.json").is_file():
+        raise FileNotFoundError(f"{workdir / 'config.json'} not found; is {workdir} a pretrain "
+                                "workdir (python -m mango_jax.pretrain train --workdir ...)?")
+    cfg = config_from_dict(json.loads((workdir / "config.json").read_text()))
+    mngr = _checkpoint_manager(workdir, cfg)
+    step = mngr.latest_step() if step is None else step
+    if step is None:
+        raise FileNotFoundError(f"no checkpoint under {workdir / 'checkpoints'}; train first")
+    n_kp = hands.load_hand(training_hands(cfg)[0]).keypoints.body.shape[0]
+    target = init_state(jax.random.key(0), cfg, int(n_kp))
+    state = mngr.restore(step, args=ocp.args.StandardRestore(target))
+    mngr.close()
+    return cfg, state.params, int(state.step)
+
+
+def export_release(workdir: str | os.PathLike, out: str | os.PathLike) -> Path:
+    """Write params + resolved config of a run as one msgpack file (the release checkpoint)."""
+    cfg, params, step = load_checkpoint(workdir)
+    blob = {"config": json.dumps(config_to_dict(cfg)), "step": step,
+            "params": jax.device_get(params)}
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.")
+    with os.fdopen(fd, "wb") as f:
+        f.write(flax.serialization.msgpack_serialize(blob))
+    os.replace(tmp, out)
+    return out
+
+
+def load_release(path: str | os.PathLike) -> tuple[PretrainConfig, dict]:
+    """(config, params {'encoder', 'decoder'}) from :func:`export_release`'s file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"release checkpoint {path} not found; run `make pretrain` or "
+                                "python -m mango_jax.pretrain export")
+    blob = flax.serialization.msgpack_restore(path.read_bytes())
+    cfg = config_from_dict(json.loads(blob["config"]))
+    return cfg, jax.tree_util.tree_map(jnp.asarray, blob["params"])
+
+
+def make_encode_fn(cfg: PretrainConfig) -> Callable[[dict, jax.Array], jax.Array]:
+    """Pure ``encode(encoder_params, points [..., K, 3]) -> Phi [..., K, D]`` (jittable)."""
+    enc = RobotEncoder(cfg.encoder)
+    return lambda enc_params, points: enc.apply(enc_params, points)
+
+
+# ------------------------------------------------------------------------------------ metrics
+
+@functools.partial(jax.jit, static_argnames=("cfg",))
+def _eval_pairs(params: dict, batch: PairBatch, cfg: PretrainConfig) -> dict:
+    enc, dec = networks(cfg)
+    b = batch.p1.shape[0]
+    phi = enc.apply(params["encoder"], jnp.concatenate([batch.p1, batch.p2], axis=0))
+    phi1, phi2 = phi[:b], phi[b:]
+    p2_hat = dec.apply(params["decoder"], phi1, batch.code2, batch.palm2)
+    p1_hat = dec.apply(params["decoder"], phi2, batch.code1, batch.palm1)
+    err = 0.5 * (jnp.linalg.norm(p1_hat - batch.p1, axis=-1)
+                 + jnp.linalg.norm(p2_hat - batch.p2, axis=-1))
+    return dict(ranks=match_ranks(phi1, phi2), err=err,
+                l_kin=kin_loss(p1_hat, batch.p1, p2_hat, batch.p2, batch.weights),
+                l_morph=morph_loss(phi1, phi2, batch.p1, cfg.tau))
+
+
+def make_eval_fn(cfg: PretrainConfig) -> Callable[[dict, PairBatch], dict]:
+    """Jitted ``(params, batch) -> per-pair arrays``: ranks [B, K], err [B, K] (m, mean of both
+    directions), l_kin [B], l_morph [B]."""
+    return functools.partial(_eval_pairs, cfg=model_config(cfg))
+
+
+def evaluate(params: dict, cfg: PretrainConfig, hand_names: list[str] | None = None,
+             n_pairs: int | None = None, seed: int | None = None,
+             pair_max_angle: float = 0.0) -> dict[str, dict]:
+    """Per-hand metrics on random configuration pairs (same pairs for every encoder).
+
+    hand_names: default = the benchmark's seen + unseen hands (unseen = zero-shot).
+    pair_max_angle: how pairs are drawn, independent of how the encoder was trained:
+      0 = two independent random configurations (the protocol); > 0 = DRO-style pairs.
+    Returns {hand: {top1, mean_rank, recon_mm, l_kin, l_morph, K, pairs}}:
+      top1: fraction of configuration-1 keypoints whose nearest configuration-2 descriptor
+        (cosine) is their true partner; mean_rank: mean rank of the partner (1 = best, K worst);
+      recon_mm: mean |D_fk(Phi, q') - P(q')| over keypoints and both directions, millimetres.
+    """
+    hand_names = hand_names or (split_hands("seen") + split_hands("unseen"))
+    n_pairs = n_pairs or cfg.eval_pairs
+    seed = cfg.eval_seed if seed is None else seed
+    f = make_eval_fn(cfg)
+    data_cfg = dataclasses.replace(cfg, pair_max_angle=pair_max_angle)
+    out = {}
+    for i, name in enumerate(hand_names):
+        sampler = make_sampler(hands.load_hand(name), data_cfg, batch_size=n_pairs)
+        batch = sampler(jax.random.fold_in(jax.random.key(seed), i))
+        r = jax.device_get(f(params, batch))
+        out[name] = dict(top1=float(np.mean(r["ranks"] == 1)), mean_rank=float(np.mean(r["ranks"])),
+                         recon_mm=1e3 * float(np.mean(r["err"])), l_kin=float(np.mean(r["l_kin"])),
+                         l_morph=float(np.mean(r["l_morph"])), K=int(r["ranks"].shape[-1]),
+                         pairs=n_pairs, pair_max_angle=pair_max_angle)
+    return out
+
+
+def format_table(results: dict[str, dict[str, dict]]) -> str:
+    """Markdown table of {run: {hand: metrics}}."""
+    lines = ["| run | hand | top-1 match | mean rank (of K) | recon error (mm) |",
+             "| --- | --- | --- | --- | --- |"]
+    for run, per_hand in results.items():
+        for hand, m in per_hand.items():
+            lines.append(f"| {run} | {hand} | {m['top1']:.3f} | {m['mean_rank']:.2f} (of {m['K']}) "
+                         f"| {m['recon_mm']:.2f} |")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------ CLI
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    cmd = argv.pop(0) if argv and argv[0] in ("train", "evaluate", "export") else "train"
+    p = argparse.ArgumentParser(
+        prog=f"python -m mango_jax.pretrain {cmd}",
+        description="Pretrain / evaluate / export the morpho-kinematic robot encoder. "
+                    "Config overrides: --config.KEY=VALUE (e.g. --config.steps=1000, "
+                    "--config.no_kin=true, --config.encoder.k=16).")
+    p.add_argument("--workdir", action="append", default=None,
+                   help="run directory (checkpoints, config.json); evaluate accepts several")
+    p.add_argument("--out", default=None, help="export: output file; evaluate: JSON file")
+    p.add_argument("--pairs", type=int, default=None, help="evaluate: pairs per hand")
+    p.add_argument("--pair-max-angle", type=float, default=0.0,
+                   help="evaluate: 0 = independent configuration pairs (default protocol); "
+                        "> 0 = q2's wrist within this angle (rad) of q1's")
+    p.add_argument("--no-progress", action="store_true")
+    args, rest = p.parse_known_args(argv)
+    overrides = {}
+    for item in rest:
+        if not item.startswith("--config."):
+            p.error(f"unrecognised argument {item!r} (config overrides are --config.KEY=VALUE)")
+        key, sep, val = item[len("--config."):].partition("=")
+        if not sep:
+            p.error(f"{item!r}: write --config.{key}=VALUE")
+        overrides[key] = val
+    workdirs = args.workdir or ["runs/pretrain"]
+    try:
+        if cmd == "train":
+            if len(workdirs) != 1:
+                p.error("train takes one --workdir")
+            cfg = apply_overrides(PretrainConfig(), overrides)
+            print(json.dumps(config_to_dict(cfg)), flush=True)
+            summary = train(cfg, workdirs[0], progress=not args.no_progress)
+            print(json.dumps(summary), flush=True)
+        elif cmd == "evaluate":
+            results = {}
+            for wd in workdirs:
+                cfg, params, step = load_checkpoint(wd)
+                cfg = apply_overrides(cfg, overrides)
+                res = evaluate(params, cfg, n_pairs=args.pairs, pair_max_angle=args.pair_max_angle)
+                name = f"{Path(wd).name} (step {step}{', no_kin' if cfg.no_kin else ''})"
+                results[name] = res
+                tag = "" if args.pair_max_angle == 0 else f"_pair{args.pair_max_angle:g}"
+                _atomic_write_text(Path(wd) / f"eval{tag}.json", json.dumps(res, indent=1) + "\n")
+            print(format_table(results), flush=True)
+            if args.out:
+                _atomic_write_text(Path(args.out), json.dumps(results, indent=1) + "\n")
+        else:
+            if not args.out:
+                p.error("export needs --out FILE")
+            print(export_release(workdirs[0], args.out))
+    except (ValueError, FileNotFoundError, hands.HandError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
