@@ -36,8 +36,14 @@ objects: $(STAMP)
 gaussians: $(STAMP)
 	$(BIN)/python -m mango_jax gaussians fit --all
 
+# Both encoders (with and without L_kin), evaluated side by side, exported as release files.
+PRETRAIN_ARGS ?=
 pretrain: $(STAMP)
-	$(BIN)/python -m mango_jax pretrain
+	$(BIN)/python -m mango_jax pretrain train --workdir runs/pretrain $(PRETRAIN_ARGS)
+	$(BIN)/python -m mango_jax pretrain train --workdir runs/pretrain_nokin --config.no_kin=true $(PRETRAIN_ARGS)
+	$(BIN)/python -m mango_jax pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin
+	$(BIN)/python -m mango_jax pretrain export --workdir runs/pretrain --out mango_jax/data/robot_encoder.msgpack
+	$(BIN)/python -m mango_jax pretrain export --workdir runs/pretrain_nokin --out mango_jax/data/robot_encoder_nokin.msgpack
 
 data: $(STAMP)
 	$(BIN)/python -m mango_jax data data
