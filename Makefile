@@ -33,8 +33,12 @@ hands: $(STAMP)
 objects: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m mango_jax objects decompose --all --out mango_jax/data/convex
 
+# Full-resolution defaults are for a GPU; GAUSSIANS_CONFIG=cpu is the small setting the committed
+# primitives were made with.
+GAUSSIANS_CONFIG ?= gpu
 gaussians: $(STAMP)
-	$(BIN)/python -m mango_jax gaussians fit --all
+	$(BIN)/python -m mango_jax gaussians fit --all --config $(GAUSSIANS_CONFIG)
+	$(BIN)/python -m mango_jax gaussians quality --json experiments/results/gaussians_quality.json --markdown experiments/results/gaussians_tables.md
 
 # Both encoders (with and without L_kin), evaluated side by side, exported as release files.
 PRETRAIN_ARGS ?=

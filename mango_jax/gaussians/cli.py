@@ -1,0 +1,216 @@
+"""Command line: ``python -m mango_jax.gaussians {fit,quality,sheet} ...``.
+
+  fit [OBJECT|MESH_PATH ...] [--all] [--out DIR] [--config gpu|cpu] [--set key=value ...] [--force]
+      Fit Gaussians (+ both ablation variants) per object; writes DIR/<name>.npz and .ply,
+      DIR/mesh_fitted/<name>.npz, DIR/point_cloud/<name>.npz. Done objects are skipped (resume).
+  quality [--out DIR] [--json FILE] [--markdown FILE]
+      Metrics of all three methods for every fitted object; per-object table + summary.
+  sheet [--out DIR] [--png FILE] [--variants]
+      Contact sheet of the primitives as oriented discs.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "data" / "gaussians"
+VARIANTS = ("mesh_fitted", "point_cloud")
+
+
+def _file_name(name: str) -> str:
+    return name.replace("/", "_")
+
+
+def _parse_sets(items):
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise SystemExit(f"--set {item!r}: expected key=value, e.g. --set render.size=128")
+        k, v = item.split("=", 1)
+        out[k] = v
+    return out
+
+
+def _config(args):
+    from mango_jax.gaussians import config
+    cfg = config.cpu_config() if args.config == "cpu" else config.default_config()
+    return config.override(cfg, _parse_sets(args.set))
+
+
+def cmd_fit(args) -> int:
+    import jax
+    from tqdm import tqdm
+    from mango_jax import assets
+    from mango_jax.gaussians import config as cfgmod, fit, io, variants
+    from mango_jax.gaussians.mesh import load_mesh
+
+    targets = list(args.objects)
+    if args.all:
+        targets += assets.all_objects()
+    if not targets:
+        raise SystemExit("fit: give object names / mesh paths, or --all for the 87 benchmark objects")
+    cfg = _config(args)
+    out = Path(args.out)
+    print(f"gaussians fit: {len(targets)} objects -> {out}; config={args.config} "
+          f"devices={jax.devices()}", flush=True)
+    todo = []
+    for t in targets:
+        stem = _file_name(Path(t).stem if Path(t).suffix else t)
+        done = (out / f"{stem}.npz").is_file() and (out / f"{stem}.ply").is_file() and all(
+            (out / v / f"{stem}.npz").is_file() for v in VARIANTS)
+        if done and not args.force:
+            continue
+        todo.append(t)
+    print(f"{len(targets) - len(todo)} already done, {len(todo)} to fit", flush=True)
+    failures = []
+    for t in tqdm(todo, desc="gaussians", unit="obj"):
+        try:
+            mi = load_mesh(t)
+        except (ValueError, KeyError, FileNotFoundError) as e:
+            failures.append((t, str(e)))
+            tqdm.write(f"skip {t}: {e}")
+            continue
+        stem = _file_name(mi.name)
+        timings: dict = {}
+        t0 = time.perf_counter()
+        prim = fit.fit_mesh(mi, cfg, timings=timings)
+        timings["total"] = time.perf_counter() - t0
+        meta = {"config_name": args.config, "config": cfgmod.to_dict(cfg), "timings": timings,
+                "mesh_sha256": mi.sha256, "repairs": list(mi.repairs),
+                "date": datetime.datetime.now().isoformat(timespec="seconds"),
+                "backend": jax.default_backend(), "jax": jax.__version__, "host": platform.node()}
+        g = cfg.select.budget
+        vmeta = {"budget": g, "seed": cfg.seed, "mesh_sha256": mi.sha256}
+        io.save_npz(out / "mesh_fitted" / f"{stem}.npz", variants.mesh_fitted(mi.mesh, g, cfg.seed),
+                    name=mi.name, kind="mesh_fitted", meta=vmeta)
+        io.save_npz(out / "point_cloud" / f"{stem}.npz", variants.point_cloud(mi.mesh, g, cfg.seed),
+                    name=mi.name, kind="point_cloud", has_covariance=False, meta=vmeta)
+        io.save_ply(out / f"{stem}.ply", prim)
+        io.save_npz(out / f"{stem}.npz", prim, name=mi.name, kind="gaussians", meta=meta)  # last: marks done
+        tqdm.write(f"{mi.name}: {timings['total']:.1f} s (densify {timings['densify']:.1f}, "
+                   f"refine {timings['refine']:.1f}), {timings['n_active'][0]} active before selection")
+    for t, e in failures:
+        print(f"FAILED {t}: {e}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def _load_all(out: Path):
+    from mango_jax.gaussians import io
+    rows = []
+    for f in sorted(out.glob("*.npz")):
+        p, info = io.load_npz(f)
+        entry = {"stem": f.stem, "name": info["name"], "gaussians": p, "meta": info["meta"]}
+        for v in VARIANTS:
+            vf = out / v / f.name
+            if vf.is_file():
+                entry[v] = io.load_npz(vf)[0]
+        rows.append(entry)
+    return rows
+
+
+METRIC_COLS = ("dist_mm_mean", "coverage", "normal_deg_mean", "thickness_ratio", "size_curv_spearman")
+
+
+def cmd_quality(args) -> int:
+    from tqdm import tqdm
+    from mango_jax.gaussians import quality
+    from mango_jax.gaussians.mesh import load_mesh
+
+    out = Path(args.out)
+    rows = _load_all(out)
+    if not rows:
+        raise SystemExit(f"quality: no fitted objects in {out}; run `python -m mango_jax.gaussians fit` first")
+    result = {}
+    for r in tqdm(rows, desc="quality", unit="obj"):
+        mesh = load_mesh(r["name"]).mesh
+        result[r["name"]] = {m: quality.metrics(r[m], mesh) for m in ("gaussians",) + VARIANTS if m in r}
+        result[r["name"]]["seconds"] = r["meta"].get("timings", {}).get("total")
+    methods = ("gaussians",) + VARIANTS
+    summary = {}
+    for m in methods:
+        vals = {c: [v[m][c] for v in result.values() if m in v] for c in METRIC_COLS}
+        summary[m] = {c: {"mean": float(np.nanmean(x)), "median": float(np.nanmedian(x))} for c, x in vals.items()}
+    secs = [v["seconds"] for v in result.values() if v.get("seconds") is not None]
+    payload = {"summary": summary, "objects": result, "seconds_per_object_mean": float(np.mean(secs)) if secs else None}
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(payload, indent=1, sort_keys=True))
+    lines = ["| method | " + " | ".join(METRIC_COLS) + " |", "|---" * (len(METRIC_COLS) + 1) + "|"]
+    for m in methods:
+        lines.append(f"| {m} | " + " | ".join(f"{summary[m][c]['mean']:.3g} ({summary[m][c]['median']:.3g})"
+                                               for c in METRIC_COLS) + " |")
+    per = ["| object | " + " | ".join(f"{m[:2]} {c}" for c in ("dist_mm_mean", "coverage", "normal_deg_mean")
+                                       for m in methods) + " | s |",
+           "|---" * (3 * len(methods) + 2) + "|"]
+    for name, v in result.items():
+        cells = [f"{v[m][c]:.3g}" if m in v else "-" for c in ("dist_mm_mean", "coverage", "normal_deg_mean")
+                 for m in methods]
+        per.append(f"| {name} | " + " | ".join(cells) + f" | {v.get('seconds') or 0:.1f} |")
+    text = "\n".join(lines) + "\n\nPer object (ga = Gaussians, me = mesh-fitted, po = point cloud):\n\n" + "\n".join(per)
+    print("\n".join(lines))
+    if args.markdown:
+        Path(args.markdown).write_text(text + "\n")
+    return 0
+
+
+def cmd_sheet(args) -> int:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mango_jax.gaussians import quality
+
+    rows = _load_all(Path(args.out))
+    if args.limit:
+        rows = rows[:args.limit]
+    methods = ("gaussians",) + VARIANTS if args.variants else ("gaussians",)
+    per_row = 1 if args.variants else 10
+    n = len(rows) * len(methods)
+    cols = len(methods) * (2 if args.variants else 1) if args.variants else per_row
+    nrows = int(np.ceil(n / cols))
+    fig = plt.figure(figsize=(cols * 1.6, nrows * 1.6), dpi=args.dpi)
+    for i, (r, m) in enumerate((r, m) for r in rows for m in methods):
+        if m not in r:
+            continue
+        ax = fig.add_subplot(nrows, cols, i + 1, projection="3d")
+        quality.draw_discs(ax, r[m], title=r["name"].split("+")[-1] + ("" if m == "gaussians" else f"\n{m}"))
+    fig.tight_layout(pad=0.2)
+    Path(args.png).parent.mkdir(parents=True, exist_ok=True)
+    tmp = str(args.png) + ".tmp.png"
+    fig.savefig(tmp)
+    os.replace(tmp, args.png)
+    print(f"wrote {args.png} ({len(rows)} objects)")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m mango_jax.gaussians", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    f = sub.add_parser("fit", help="fit Gaussians and both variants")
+    f.add_argument("objects", nargs="*", help="benchmark names (dataset+name) or mesh paths")
+    f.add_argument("--all", action="store_true", help="every benchmark object (assets.all_objects())")
+    f.add_argument("--out", default=str(DEFAULT_OUT))
+    f.add_argument("--config", choices=("gpu", "cpu"), default="gpu",
+                   help="gpu: full-resolution defaults; cpu: small 2-core setting")
+    f.add_argument("--set", action="append", metavar="KEY=VALUE", help="dotted config override")
+    f.add_argument("--force", action="store_true", help="refit objects that are already done")
+    q = sub.add_parser("quality", help="metrics of all three methods")
+    q.add_argument("--out", default=str(DEFAULT_OUT))
+    q.add_argument("--json")
+    q.add_argument("--markdown")
+    s = sub.add_parser("sheet", help="contact sheet of oriented discs")
+    s.add_argument("--out", default=str(DEFAULT_OUT))
+    s.add_argument("--png", required=True)
+    s.add_argument("--variants", action="store_true", help="one row per object: all three methods")
+    s.add_argument("--limit", type=int, default=0)
+    s.add_argument("--dpi", type=int, default=100)
+    args = ap.parse_args(argv)
+    return {"fit": cmd_fit, "quality": cmd_quality, "sheet": cmd_sheet}[args.cmd](args)

@@ -1,0 +1,131 @@
+"""Typed configs for Gaussian fitting; paper values (Sec. III-C) are the defaults.
+
+``default_config()`` is the full-resolution (GPU) setting; ``cpu_config()`` is a small setting for
+2-core CPUs (it is what produced the committed files). Override fields by dotted key with
+``override(cfg, {"render.size": 96, "refine.tau_f": 0.004})``. Configs are frozen and hashable, so they
+can be static arguments of ``jax.jit``.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    size: int = 256            # H = W, pixels
+    n_views: int = 48          # C views on a Fibonacci sphere
+    fov_deg: float = 40.0
+    tile: int = 16             # tile side (pixels); must divide size
+    tile_k: int = 256          # Gaussians composited per tile (nearest first)
+    views_per_step: int = 4    # views rendered per optimisation step
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    lambda_c: float = 0.8      # weighted L1 (paper)
+    lambda_s: float = 0.2      # D-SSIM (paper)
+    ssim_window: int = 11
+
+
+@dataclass(frozen=True)
+class DensifyConfig:
+    """Stage 1: geometry-driven densification (3DGS adaptive density control, fixed capacity)."""
+    iters: int = 1500
+    capacity: int = 4096       # fixed number of slots; inactive slots are masked
+    init_points: int = 512     # initial Gaussians, area-uniform samples of the mesh
+    init_opacity: float = 0.5
+    densify_from: int = 100
+    densify_until: int = 1200
+    densify_every: int = 100
+    grad_threshold: float = 2e-4   # mean image-space positional gradient, NDC units (3DGS value)
+    percent_dense: float = 0.01    # clone if max scale <= this * bounding radius, else split
+    prune_opacity: float = 0.005   # 3DGS opacity pruning threshold
+    prune_scale: float = 0.5       # prune Gaussians larger than this * bounding radius
+    lambda_opa: float = 0.02       # opacity sparsity (paper)
+    opa_warmup: int = 300          # L_opa is switched on after this many steps (paper: "short warm-up")
+    lr_means: float = 1.6e-3       # times bounding radius (m); 10x the 3DGS value for short runs
+    lr_scales: float = 5e-3        # log scale
+    lr_quats: float = 1e-3
+    lr_opacity: float = 5e-2       # logit
+    lr_color: float = 5e-3         # logit
+
+
+@dataclass(frozen=True)
+class SelectConfig:
+    """Stage 2: fixed-budget selection, score = o * A * (1 + beta * H)."""
+    budget: int = 256          # G (paper)
+    beta: float = 0.2          # curvature boost cap (paper)
+
+
+@dataclass(frozen=True)
+class RefineConfig:
+    """Stage 3: surface-alignment refinement (densification off; mu, R, sigma only).
+
+    tau_l, tau_h band the plate thickness s1 (std dev, metres): 0.1-0.5 mm keeps plates thin against
+    objects of 4-40 cm (s1/s3 <= 1/6 at the tau_f floor) while staying far above float32 noise.
+    tau_f = 3 mm floors the two in-plane axes: G = 256 plates over a 10 cm object's ~0.03 m^2 leave
+    ~6 mm radius each, so 3 mm is a floor that still lets plates on small or sharp features stay small.
+    """
+    iters: int = 500
+    n_samples: int = 8192      # mesh surface samples for x_j, n^m_j (nearest by brute force)
+    lambda_surf: float = 1e4   # per m^2
+    lambda_norm: float = 1e-1
+    lambda_plate: float = 1e4  # per m: must dominate the photo term's pull towards thick splats
+    tau_l: float = 1e-4        # m
+    tau_h: float = 5e-4        # m
+    tau_f: float = 3e-3        # m
+    lr_means: float = 1e-3     # times bounding radius (m)
+    lr_scales: float = 3e-2
+    lr_quats: float = 5e-3
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    render: RenderConfig = field(default_factory=RenderConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    densify: DensifyConfig = field(default_factory=DensifyConfig)
+    select: SelectConfig = field(default_factory=SelectConfig)
+    refine: RefineConfig = field(default_factory=RefineConfig)
+    seed: int = 0
+
+
+def default_config() -> FitConfig:
+    """Full-resolution setting (GPU)."""
+    return FitConfig()
+
+
+def cpu_config() -> FitConfig:
+    """Small setting for a 2-core CPU: 64 x 64 images, 16 views, 400 + 150 steps."""
+    return override(FitConfig(), {
+        "render.size": 64, "render.n_views": 16, "render.tile": 8, "render.tile_k": 64,
+        "render.views_per_step": 1,
+        "densify.iters": 300, "densify.capacity": 1024, "densify.init_points": 384,
+        "densify.densify_from": 40, "densify.densify_until": 240, "densify.densify_every": 25,
+        "densify.opa_warmup": 100,
+        "refine.iters": 120, "refine.n_samples": 4096, "refine.lr_means": 2e-3,
+    })
+
+
+def override(cfg, updates: dict):
+    """Return ``cfg`` with dotted-key ``updates`` applied; unknown keys raise KeyError listing valid ones."""
+    for key, value in updates.items():
+        parts = key.split(".")
+        cfg = _set(cfg, parts, value, key)
+    return cfg
+
+
+def _set(obj, parts, value, full):
+    names = {f.name for f in dataclasses.fields(obj)}
+    if parts[0] not in names:
+        raise KeyError(f"unknown config key {full!r}: {parts[0]!r} is not one of {sorted(names)}")
+    if len(parts) == 1:
+        old = getattr(obj, parts[0])
+        if dataclasses.is_dataclass(old):
+            raise KeyError(f"config key {full!r} names a group; give one of its fields")
+        return dataclasses.replace(obj, **{parts[0]: type(old)(value)})
+    return dataclasses.replace(obj, **{parts[0]: _set(getattr(obj, parts[0]), parts[1:], value, full)})
+
+
+def to_dict(cfg) -> dict:
+    return dataclasses.asdict(cfg)
