@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import hashlib
+import itertools
 import json
 import logging
 import os
@@ -173,6 +174,7 @@ def _fill_small_holes(m: trimesh.Trimesh) -> int:
     # Only loops whose boundary edges run head to tail are holes in one consistently wound piece;
     # other short cycles are gaps between pieces, and filling them would add wrong faces.
     directed = {tuple(e) for e in boundary.tolist()}
+    existing = {tuple(f) for f in np.sort(m.faces, axis=1).tolist()}
     new = []
     for h in nx.cycle_basis(nx.from_edgelist(boundary)):
         if len(h) > 4:
@@ -180,7 +182,12 @@ def _fill_small_holes(m: trimesh.Trimesh) -> int:
         ring = h if all((h[i], h[(i + 1) % len(h)]) in directed for i in range(len(h))) else h[::-1]
         if all((ring[i], ring[(i + 1) % len(ring)]) in directed for i in range(len(ring))):
             r = ring[::-1]  # the filling face runs against the boundary
-            new += [[r[0], r[1], r[2]]] + ([[r[0], r[2], r[3]]] if len(r) == 4 else [])
+            fill = [[r[0], r[1], r[2]]] + ([[r[0], r[2], r[3]]] if len(r) == 4 else [])
+            # The rim of a lone triangle (or of a lone pair) is such a loop too: filling it would
+            # add the same faces reversed, a zero-thickness sliver with no defined outside.
+            if any(tuple(sorted(t)) in existing for t in itertools.combinations(r, 3)):
+                continue
+            new += fill
     if not new:
         return 0
     m.faces = np.concatenate([m.faces, np.asarray(new, np.int64)])

@@ -170,3 +170,12 @@ def test_bad_inputs(tmp_path):
         objects.load_object(flat)
     with pytest.raises(ValueError, match="n=0"):
         objects.surface_samples(objects.load_object("contactdb+cube_small"), 0)
+
+
+def test_hole_filling_never_duplicates_a_face():
+    # Lone triangles and pairs in a cracked mesh have 3- and 4-edge rims; "filling" them would add
+    # the same faces reversed. ycb+banana has many such pieces.
+    obj = objects.load_object("ycb+banana")
+    f = np.sort(obj.mesh.faces, axis=1)
+    assert len(np.unique(f, axis=0)) == len(f)
+    assert any("filled" in r for r in obj.repairs)
