@@ -1,0 +1,79 @@
+"""MJX vs MuJoCo C agreement on success, on grasps of mixed quality across the four hands.
+
+    python experiments/sim_agreement.py --n 128 --out experiments/results/sim_agreement.json
+
+Grasps come from experiments/sim_grasps.py (squeezed, perturbed, weak). Writes per-hand counts,
+agreement and success rates of both paths as JSON (atomically; hands already done are skipped).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import sim_grasps  # noqa: E402
+
+from mango_jax import sim  # noqa: E402
+
+PAIRS = [("barrett", "contactdb+cube_medium", 3), ("allegro", "ycb+mustard_bottle", 3),
+         ("shadowhand", "contactdb+cube_medium", 2), ("sharpawave", "ycb+mustard_bottle", 2)]
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--n", type=int, default=128)
+    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--chunk", type=int, default=8, help="MJX grasps per compiled call")
+    p.add_argument("--iterations", type=int, default=None, help="override SimConfig.iterations")
+    p.add_argument("--ls-iterations", type=int, default=None)
+    p.add_argument("--hands", default=None, help="comma-separated subset of the hands")
+    p.add_argument("--out", default="experiments/results/sim_agreement.json")
+    a = p.parse_args()
+    import faulthandler
+    faulthandler.dump_traceback_later(300, repeat=True)   # a stack every 5 min shows progress
+    out = Path(a.out)
+    res = json.loads(out.read_text()) if out.is_file() else {}
+    for hand, obj, min_bodies in PAIRS:
+        if hand in res or (a.hands and hand not in a.hands.split(",")):
+            continue
+        q, tag = sim_grasps.mixed_grasps(hand, obj, a.n, a.seed, min_bodies=min_bodies)
+        print(hand, "grasps", np.bincount(tag, minlength=4).tolist(), flush=True)
+        # Small MJX chunks on CPU: at batch 128 XLA:CPU stalled here (all threads idle, see sim.md).
+        over = {k: v for k, v in dict(iterations=a.iterations, ls_iterations=a.ls_iterations).items()
+                if v is not None}
+        scene = sim.make_scene(hand, obj, dataclasses.replace(sim.SimConfig(), chunk=a.chunk, **over))
+        t = time.perf_counter()
+        rc = sim.evaluate(scene, None, q, backend="c")
+        tc = time.perf_counter() - t
+        t = time.perf_counter()
+        rm = sim.evaluate(scene, None, q, backend="mjx")
+        tm = time.perf_counter() - t
+        agree = rc.success == rm.success
+        res[hand] = dict(object=obj, n=len(q), agree=int(agree.sum()),
+                         success_c=int(rc.success.sum()), success_mjx=int(rm.success.sum()),
+                         diverged_c=int(rc.diverged.sum()), diverged_mjx=int(rm.diverged.sum()),
+                         by_tag={int(k): dict(n=int((tag == k).sum()),
+                                              success_c=int(rc.success[tag == k].sum()),
+                                              agree=int(agree[tag == k].sum())) for k in range(4)},
+                         disagree_disp_mm=[[round(1e3 * float(rc.displacement[i]), 1),
+                                            round(1e3 * float(rm.displacement[i]), 1)]
+                                           for i in np.flatnonzero(~agree)],
+                         seconds_c=round(tc, 1), seconds_mjx_incl_compile=round(tm, 1))
+        print(hand, json.dumps(res[hand]), flush=True)
+        tmp = out.with_suffix(".tmp")
+        tmp.write_text(json.dumps(res, indent=1))
+        os.replace(tmp, out)
+    tot = sum(r["n"] for r in res.values())
+    ag = sum(r["agree"] for r in res.values())
+    print(f"total {tot} grasps, agreement {ag / tot:.3f}")
+
+
+if __name__ == "__main__":
+    main()

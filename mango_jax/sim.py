@@ -1,0 +1,693 @@
+"""Grasp simulation test (``benchmark.md``, "Simulation test"): batched MJX and MuJoCo C.
+
+One grasp ``q [Q]`` (the hand model's qpos) is tested as follows, the same on both paths:
+
+1. Scene: the hand (collision geoms only) and the object as a free body at its mesh frame,
+   density 500 kg/m^3, collision from its convex decomposition; gravity off; friction 3.0 on
+   every hand and object geom.
+2. Every hand joint gets a closing direction from the geometry (:func:`closing_directions`).
+   Joints start at ``q_outer`` (25% of their range from q towards open) and their position
+   targets are ``q_inner`` (15% towards closed); the wrist's six virtual joints are held at the
+   grasp's wrist pose by position servos. One gain setting for every hand (:class:`SimConfig`).
+3. Closing for ``close_time`` seconds, then a force ``push_scale * m * 9.81`` N at the object's
+   centre of mass along +x, +y, +z, -x, -y, -z, ``push_time`` seconds each (``xfrc_applied``).
+4. Success: the centre of mass ends within ``success_dist`` of where it was at the end of
+   closing, the hand still touches the object, and the rollout did not diverge (NaN, huge
+   velocities, or -- on the C path -- MuJoCo's silent state reset, seen as the time going back).
+
+Two backends compute this: ``'mjx'`` (one jitted, vmapped ``lax.scan`` per chunk of grasps, for
+accelerators) and ``'c'`` (``mujoco.rollout`` on CPU threads, the reference). ``'auto'`` picks
+MJX when JAX has a GPU/TPU and C otherwise.
+
+Stability: position servos on light finger links are the classic trap (stiff gains at ms steps
+diverge, and MuJoCo C then resets the state, which reads as a perfect hold). Here every hand
+joint gets armature ``joint_armature`` and a critically damped servo, so its natural frequency
+``sqrt(kp / armature)`` times the time step stays far below the explicit-integration limit for
+any link mass; damping is integrated implicitly (``implicitfast``).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from . import hands as hands_lib
+from . import objects as objects_lib
+
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+PUSH_DIRS = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 0], [0, -1, 0], [0, 0, -1]],
+                     np.float64)
+OBJECT_BODY = "sim_object"
+OBJECT_CONTYPE, OBJECT_CONAFFINITY = 1, 2   # collides with hand geoms only (hands.py bits)
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Simulation protocol and the one physics setting used for every hand.
+
+    Units: seconds, metres, kg, radians; joint gains in N m/rad (N/m for slides).
+    """
+    timestep: float = 0.005            # one fixed integrator step (protocol: <= 5 ms)
+    close_time: float = 1.0
+    push_time: float = 1.0
+    push_scale: float = 0.5            # push force = push_scale * m_object * 9.81 N
+    success_dist: float = 0.02         # m
+    outer_frac: float = 0.25           # q_outer: this fraction of each joint range towards open
+    inner_frac: float = 0.15           # q_inner: this fraction towards closed
+    friction: float = 3.0              # sliding friction on every hand and object geom
+    density: float = 500.0             # kg/m^3
+    # Hand joints: critically damped position servos with armature (see module docstring).
+    joint_kp: float = 10.0             # N m/rad
+    joint_armature: float = 0.004      # kg m^2: w = sqrt(kp/armature) = 50 rad/s, w*dt = 0.25
+    joint_force_limit: float = 5.0     # N m; caps the servo torque
+    # Wrist: six virtual joints held by stiff servos (armature bounds the frequency likewise).
+    wrist_kp_lin: float = 5000.0       # N/m
+    wrist_armature_lin: float = 1.0    # kg
+    wrist_kp_rot: float = 200.0        # N m/rad
+    wrist_armature_rot: float = 0.05   # kg m^2
+    damping_ratio: float = 1.0         # servo damping as a fraction of critical (on armature)
+    integrator: str = "implicitfast"
+    solver: str = "newton"
+    iterations: int = 4
+    ls_iterations: int = 8
+    cone: str = "pyramidal"
+    condim: int = 3
+    max_contact_points: int = 64       # MJX contact budget (most penetrating kept); -1: all
+    max_geom_pairs: int = -1           # MJX broad-phase budget of geom pairs; -1: all
+    n_surface_points: int = 512        # object samples that decide closing directions
+    diverge_speed: float = 1e3         # any |qvel| above this (m/s, rad/s) = diverged
+    chunk: int = 1024                  # grasps per compiled MJX call (memory bound)
+    c_chunk: int = 64                  # grasps per mujoco.rollout call
+
+    @property
+    def close_steps(self) -> int:
+        return int(round(self.close_time / self.timestep))
+
+    @property
+    def push_steps(self) -> int:
+        return int(round(self.push_time / self.timestep))
+
+    @property
+    def total_steps(self) -> int:
+        return self.close_steps + 6 * self.push_steps
+
+    def validate(self) -> None:
+        if not 0 < self.timestep <= 0.005:
+            raise ValueError(f"SimConfig.timestep={self.timestep} must be in (0, 0.005] s "
+                             "(the protocol fixes at most 5 ms)")
+        for f in ("close_time", "push_time", "joint_kp", "joint_armature", "wrist_kp_lin",
+                  "wrist_kp_rot", "wrist_armature_lin", "wrist_armature_rot", "density"):
+            if not getattr(self, f) > 0:
+                raise ValueError(f"SimConfig.{f}={getattr(self, f)} must be positive")
+
+
+@dataclasses.dataclass(frozen=True)
+class SimResult:
+    """Per-grasp outcome, host numpy arrays of length B.
+
+    success [B] bool; displacement [B] m (object COM, end of closing -> end of pushes);
+    contact_count [B] hand-object contacts at the end; penetration [B] m (max hand-object
+    penetration at the input pose q, before simulation); diverged [B] bool;
+    directions [B, J] closing direction (+1/-1) of every hand joint; backend 'mjx' or 'c'.
+    """
+    success: np.ndarray
+    displacement: np.ndarray
+    contact_count: np.ndarray
+    penetration: np.ndarray
+    diverged: np.ndarray
+    directions: np.ndarray
+    backend: str
+
+    def summary(self) -> dict:
+        return dict(n=int(len(self.success)), success_rate=float(np.mean(self.success)),
+                    diverged=int(self.diverged.sum()),
+                    mean_displacement_mm=float(1e3 * np.mean(np.minimum(self.displacement, 1.0))),
+                    mean_penetration_mm=float(1e3 * np.mean(self.penetration)),
+                    max_penetration_mm=float(1e3 * np.max(self.penetration)))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scene:
+    """A hand + object simulation scene (host side) and its MJX model.
+
+    mj_model: MuJoCo model (hand qpos [Q] first, then the object's free joint [7]).
+    act_qadr [nu]: qpos index each position actuator drives.
+    obj_body: body id of the object; obj_mass kg; surface [N,3] object samples (closing dirs).
+    joint_body [J]: body moved by each hand joint; subtree [J, nbody] bool (bodies it moves).
+    """
+    hand: Any
+    obj_name: str
+    cfg: SimConfig
+    mj_model: mujoco.MjModel
+    act_qadr: np.ndarray
+    obj_body: int
+    obj_mass: float
+    surface: np.ndarray
+    subtree: np.ndarray
+    n_hulls: int
+
+    @functools.cached_property
+    def mjx_model(self):
+        from mujoco import mjx
+        return mjx.put_model(self.mj_model)
+
+    @property
+    def nq(self) -> int:
+        return self.mj_model.nq
+
+    @functools.cached_property
+    def _jit(self) -> dict:
+        """Compiled functions, cached on the scene (compilation is per scene and batch size)."""
+        import jax
+        return dict(rollout=jax.jit(functools.partial(_mjx_rollout_batch, self)))
+
+
+# ----------------------------------------------------------------------------- scene
+
+def _enum(kind, prefix, name):
+    try:
+        return getattr(kind, f"{prefix}{name.upper()}")
+    except AttributeError:
+        raise ValueError(f"unknown {kind.__name__} {name!r}") from None
+
+
+def object_hulls(obj) -> list:
+    """Collision hulls of an object (trimesh list, mesh frame): its convex decomposition."""
+    return objects_lib.convex_decomposition(obj)
+
+
+def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False) -> Scene:
+    """Build the simulation scene of ``hand`` (a Hand or its name) and ``obj`` (an ObjectMesh,
+    benchmark name 'dataset+name' or mesh path). ``visual=True`` adds the hand's visual meshes
+    and the full object mesh (non-colliding) for rendering."""
+    cfg.validate()
+    hand = hands_lib.load_hand(hand) if isinstance(hand, str) else hand
+    obj = obj if isinstance(obj, objects_lib.ObjectMesh) else objects_lib.load_object(obj)
+    mp = objects_lib.mass_properties(obj, cfg.density)
+    hulls = object_hulls(obj)
+
+    spec = hand.spec(visual=visual)
+    spec.compiler.balanceinertia = True   # open meshes can give inertias MuJoCo rejects
+    o = spec.option
+    o.timestep = cfg.timestep
+    o.gravity = [0.0, 0.0, 0.0]
+    o.integrator = _enum(mujoco.mjtIntegrator, "mjINT_", cfg.integrator)
+    o.solver = _enum(mujoco.mjtSolver, "mjSOL_", cfg.solver)
+    o.cone = _enum(mujoco.mjtCone, "mjCONE_", cfg.cone)
+    o.iterations, o.ls_iterations = cfg.iterations, cfg.ls_iterations
+
+    for g in spec.geoms:
+        if g.contype or g.conaffinity:
+            g.friction = [cfg.friction, 0.005, 0.0001]
+            g.condim = cfg.condim
+    kv = lambda kp, arm: 2.0 * cfg.damping_ratio * np.sqrt(kp * arm)
+    joints = list(spec.joints)
+    mimic_followers = {hand.joint_names[i] for i, *_ in hand.mimic}
+    for j in joints:
+        wrist = j.name in hands_lib.WRIST_JOINTS
+        lin = j.type == mujoco.mjtJoint.mjJNT_SLIDE
+        if wrist:
+            kp, arm = ((cfg.wrist_kp_lin, cfg.wrist_armature_lin) if lin
+                       else (cfg.wrist_kp_rot, cfg.wrist_armature_rot))
+        else:
+            kp, arm = cfg.joint_kp, cfg.joint_armature
+        j.armature = arm
+        j.damping = [kv(kp, arm), 0.0, 0.0]   # linear damping: implicit in MuJoCo and MJX
+        if j.name in mimic_followers:
+            continue             # driven by its equality constraint
+        a = spec.add_actuator(name=f"servo_{j.name}", target=j.name,
+                              trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        a.gainprm[0] = kp
+        a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        a.biasprm[0], a.biasprm[1], a.biasprm[2] = 0.0, -kp, 0.0
+        if not wrist:
+            a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.forcerange = [-cfg.joint_force_limit, cfg.joint_force_limit]
+
+    body = spec.worldbody.add_body(name=OBJECT_BODY)
+    body.add_freejoint(name=f"{OBJECT_BODY}_free")
+    body.explicitinertial = True
+    body.mass = float(mp.mass)
+    body.ipos = mp.com
+    i = mp.inertia
+    body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
+    for k, h in enumerate(hulls):
+        spec.add_mesh(name=f"{OBJECT_BODY}_hull{k}", uservert=np.asarray(h.vertices, np.float32).ravel(),
+                      userface=np.asarray(h.faces, np.int32).ravel())
+        body.add_geom(name=f"{OBJECT_BODY}_hull{k}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                      meshname=f"{OBJECT_BODY}_hull{k}", contype=OBJECT_CONTYPE,
+                      conaffinity=OBJECT_CONAFFINITY, friction=[cfg.friction, 0.005, 0.0001],
+                      condim=cfg.condim, group=3, rgba=[0.9, 0.5, 0.2, 0.6])
+    if visual:
+        m = obj.mesh
+        spec.add_mesh(name=f"{OBJECT_BODY}_visual", uservert=np.asarray(m.vertices, np.float32).ravel(),
+                      userface=np.asarray(m.faces, np.int32).ravel())
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{OBJECT_BODY}_visual",
+                      contype=0, conaffinity=0, group=2, rgba=[0.9, 0.6, 0.3, 1])
+    for name, val in (("max_contact_points", cfg.max_contact_points),
+                      ("max_geom_pairs", cfg.max_geom_pairs)):
+        if val > 0:
+            spec.add_numeric(name=name, data=[float(val)])
+    model = spec.compile()
+    if model.nq != hand.nq + 7:
+        raise ValueError(f"scene qpos layout unexpected: {model.nq} != {hand.nq} + 7")
+
+    act_qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]].astype(np.int32)
+    ob = model.body(OBJECT_BODY).id
+    # subtree[j, b]: body b moves with hand joint j (joint's body and its descendants).
+    nb = model.nbody
+    anc = np.zeros((nb, nb), bool)      # anc[a, b]: a is b or an ancestor of b
+    for b in range(nb):
+        a = b
+        while True:
+            anc[a, b] = True
+            if a == 0:
+                break
+            a = model.body_parentid[a]
+    jb = model.jnt_bodyid[[model.joint(n).id for n in hand.joint_names[6:]]]
+    surface, _ = objects_lib.surface_samples(obj, cfg.n_surface_points, seed=0)
+    return Scene(hand=hand, obj_name=obj.name, cfg=cfg, mj_model=model, act_qadr=act_qadr,
+                 obj_body=int(ob), obj_mass=float(mp.mass), surface=surface,
+                 subtree=anc[jb], n_hulls=len(hulls))
+
+
+# ----------------------------------------------------------------------------- controller
+
+def _closing_directions_np(scene: Scene, q: np.ndarray) -> np.ndarray:
+    """q [B, Q] -> [B, J] float32 in {-1, +1} (see closing_directions). Host side, MuJoCo C
+    kinematics: a few microseconds per grasp, no compilation."""
+    hand, m = scene.hand, scene.mj_model
+    d = mujoco.MjData(m)
+    kp = hand.keypoints
+    kp_body, kp_local = np.asarray(kp.body), np.asarray(kp.local, np.float64)
+    jids = np.array([m.joint(n).id for n in hand.joint_names[6:]])
+    slide = m.jnt_type[jids] == mujoco.mjtJoint.mjJNT_SLIDE
+    # Points moved by joint j: keypoints on its subtree's bodies, plus those bodies' COMs.
+    w_com = scene.subtree.astype(np.float64)
+    w_com[:, scene.obj_body] = 0.0
+    w = np.concatenate([scene.subtree[:, kp_body].astype(np.float64), w_com], 1)   # [J, P]
+    surf = scene.surface.astype(np.float64)
+    out = np.empty((len(q), len(jids)), np.float32)
+    for i, qi in enumerate(q):
+        d.qpos[:hand.nq] = qi
+        mujoco.mj_kinematics(m, d)
+        pts = np.concatenate([d.xpos[kp_body] + np.einsum("kij,kj->ki",
+                                                          d.xmat[kp_body].reshape(-1, 3, 3), kp_local),
+                              d.xipos])                                             # [P, 3]
+        d2 = (pts ** 2).sum(1)[:, None] - 2 * pts @ surf.T + (surf ** 2).sum(1)[None]
+        toward = surf[np.argmin(d2, 1)] - pts
+        toward /= np.linalg.norm(toward, axis=-1, keepdims=True) + 1e-9
+        axis, anchor = d.xaxis[jids], d.xanchor[jids]                              # [J, 3]
+        vel = np.where(slide[:, None, None], axis[:, None, :],
+                       np.cross(axis[:, None, :], pts[None] - anchor[:, None, :]))  # [J, P, 3]
+        score = np.sum(w * np.einsum("jpc,pc->jp", vel, toward), 1)
+        out[i] = np.where(score >= 0, 1.0, -1.0)
+    for idx, leader, mult, _ in hand.mimic:   # a follower closes with its leader
+        out[:, idx - 6] = out[:, leader - 6] * (np.sign(mult) or 1.0)
+    return out
+
+
+def closing_directions(scene_or_hand, obj, q, cfg: SimConfig = SimConfig()) -> np.ndarray:
+    """Which way closes each hand joint: +1 if increasing the joint moves the bodies it carries
+    towards the object's nearest surface points (summed over the keypoints and body centres of
+    its subtree, at the grasp pose), else -1. q [B, Q] -> [B, J] float32."""
+    scene = (scene_or_hand if isinstance(scene_or_hand, Scene)
+             else make_scene(scene_or_hand, obj, cfg))
+    q = hands_lib.check_q(scene.hand, q)
+    return _closing_directions_np(scene, q.reshape(-1, q.shape[-1])).reshape(*q.shape[:-1], -1)
+
+
+def initial_state(scene: Scene, q: np.ndarray, dirs: np.ndarray):
+    """Start pose and servo targets. q [B, Q], dirs [B, J] -> (qpos0 [B, nq], ctrl [B, nu])."""
+    cfg, hand = scene.cfg, scene.hand
+    lo = hand.q_lower[6:].astype(np.float64)
+    hi = hand.q_upper[6:].astype(np.float64)
+    rng = hi - lo
+    j = q[:, 6:].astype(np.float64)
+    outer = np.clip(j - dirs * cfg.outer_frac * rng, lo, hi)
+    inner = np.clip(j + dirs * cfg.inner_frac * rng, lo, hi)
+    start = np.concatenate([q[:, :6], outer], 1)
+    target = np.concatenate([q[:, :6], inner], 1)
+    for idx, leader, mult, off in hand.mimic:
+        start[:, idx] = mult * start[:, leader] + off
+        target[:, idx] = mult * target[:, leader] + off
+    B = len(q)
+    qpos0 = np.concatenate([start, np.tile([0, 0, 0, 1, 0, 0, 0.0], (B, 1))], 1)
+    return qpos0, target[:, scene.act_qadr]
+
+
+def _check_inputs(scene: Scene, q) -> np.ndarray:
+    q = np.asarray(q)
+    if q.ndim != 2:
+        raise ValueError(f"q must have shape [B, {scene.hand.nq}] (a batch of grasps), got {q.shape}")
+    if len(q) == 0:
+        raise ValueError("q is empty; pass at least one grasp")
+    return hands_lib.check_q(scene.hand, q)
+
+
+# ----------------------------------------------------------------------------- MJX path
+
+def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
+    """qpos0 [B, nq], ctrl [B, nu], qpen [B, nq] (pose for penetration) -> dict of [B] arrays."""
+    import jax
+    import jax.numpy as jnp
+    from mujoco import mjx
+
+    cfg, mx = scene.cfg, scene.mjx_model
+    ob = scene.obj_body
+    force = jnp.asarray(PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, jnp.float32)
+    forces = jnp.concatenate([jnp.zeros((1, 3)), force])                          # [7, 3]
+    steps = np.array([cfg.close_steps] + [cfg.push_steps] * 6)
+    if not np.all(steps == steps[0]):
+        raise ValueError("the MJX path needs close_time == push_time (one scan length)")
+    n = int(steps[0])
+    d0 = mjx.make_data(mx)
+
+    def contacts(d):
+        dist = d._impl.contact.dist
+        return dist
+
+    def one(qpos, u, qp):
+        dp = mjx.collision(mx, mjx.kinematics(mx, d0.replace(qpos=qp)))
+        pen = jnp.maximum(0.0, -jnp.min(contacts(dp), initial=jnp.inf))
+        d = d0.replace(qpos=qpos, ctrl=u)
+
+        def phase(carry, f):
+            d, bad = carry
+            xfrc = jnp.zeros_like(d.xfrc_applied).at[ob, :3].set(f)
+            d = d.replace(xfrc_applied=xfrc)
+
+            def step(_, c):
+                d, bad = c
+                d = mjx.step(mx, d)
+                bad = bad | ~jnp.all(jnp.isfinite(d.qpos)) | (jnp.max(jnp.abs(d.qvel)) > cfg.diverge_speed)
+                return d, bad
+
+            d, bad = jax.lax.fori_loop(0, n, step, (d, bad))
+            return (d, bad), d.xipos[ob]
+
+        (d, bad), com = jax.lax.scan(phase, (d, jnp.zeros((), bool)), forces)
+        dist = contacts(d)
+        ncon = jnp.sum(dist <= 0.0)
+        return dict(com=com, bad=bad, ncon=ncon, pen=pen)
+
+    return jax.vmap(one)(qpos0, ctrl, qpen)
+
+
+def _run_mjx(scene: Scene, qpos0, ctrl, qpen):
+    import jax.numpy as jnp
+    B, chunk = len(qpos0), min(scene.cfg.chunk, len(qpos0))
+    out = []
+    for s in range(0, B, chunk):
+        sl = slice(s, s + chunk)
+        a, b, c = qpos0[sl], ctrl[sl], qpen[sl]
+        pad = chunk - len(a)
+        if pad:   # pad the last chunk so one compiled function serves every chunk
+            a, b, c = (np.concatenate([x, np.repeat(x[-1:], pad, 0)]) for x in (a, b, c))
+        r = scene._jit["rollout"](jnp.asarray(a, jnp.float32), jnp.asarray(b, jnp.float32),
+                                  jnp.asarray(c, jnp.float32))
+        out.append({k: np.asarray(v)[:chunk - pad] for k, v in r.items()})
+    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}
+
+
+# ----------------------------------------------------------------------------- C path
+
+def _run_c(scene: Scene, qpos0, ctrl, qpen, nthread: int | None = None, trajectory=False):
+    """MuJoCo C reference via mujoco.rollout. Same outputs as the MJX path; with
+    trajectory=True also returns the per-step qpos [B, T, nq]."""
+    from mujoco import rollout
+
+    cfg, m = scene.cfg, scene.mj_model
+    nthread = nthread or os.cpu_count() or 1
+    datas = [mujoco.MjData(m) for _ in range(nthread)]
+    d = datas[0]
+    ob = scene.obj_body
+    B = len(qpos0)
+    nstate = mujoco.mj_stateSize(m, STATE_SPEC)
+    states = np.empty((B, nstate))
+    pen = np.zeros(B)
+    for i in range(B):
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = qpen[i]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        if d.ncon:
+            pen[i] = max(0.0, -d.contact.dist[:d.ncon].min())
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = qpos0[i]
+        mujoco.mj_getState(m, d, states[i], STATE_SPEC)
+    # Controls per step: servo targets, and the push as xfrc_applied on the object body.
+    T = cfg.total_steps
+    nu, nb = m.nu, m.nbody
+    phase_of_step = np.concatenate([np.zeros(cfg.close_steps, int)] +
+                                   [np.full(cfg.push_steps, k + 1) for k in range(6)])
+    forces = np.concatenate([np.zeros((1, 3)), PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81])
+    xfrc = np.zeros((T, nb, 6))
+    xfrc[:, ob, :3] = forces[phase_of_step]
+    xfrc = xfrc.reshape(T, nb * 6)
+    # Time of each state (to detect MuJoCo's silent reset of a diverged state).
+    t_expect = cfg.timestep * np.arange(1, T + 1)
+    iq, iv = 1, 1 + m.nq
+    ends = np.concatenate([[cfg.close_steps - 1], cfg.close_steps - 1 + cfg.push_steps * np.arange(1, 7)])
+    com = np.zeros((B, 7, 3))
+    bad = np.zeros(B, bool)
+    ncon = np.zeros(B, np.int64)
+    traj = np.zeros((B, T, m.nq)) if trajectory else None
+    with rollout.Rollout(nthread=nthread if nthread > 1 else 0) as pool:
+        for s in range(0, B, cfg.c_chunk):
+            sl = slice(s, min(B, s + cfg.c_chunk))
+            n = sl.stop - sl.start
+            control = np.empty((n, T, nu + nb * 6))
+            control[:, :, :nu] = ctrl[sl, None, :]
+            control[:, :, nu:] = xfrc[None]
+            st, _ = pool.rollout(m, datas, states[sl], control, control_spec=CONTROL_SPEC)
+            time_ok = np.all(np.abs(st[:, :, 0] - t_expect[None]) < 0.5 * cfg.timestep, 1)
+            finite = np.all(np.isfinite(st), (1, 2))
+            fast = np.max(np.abs(np.nan_to_num(st[:, :, iv:iv + m.nv], nan=np.inf)), (1, 2)) > cfg.diverge_speed
+            bad[sl] = ~time_ok | ~finite | fast
+            if trajectory:
+                traj[sl] = st[:, :, iq:iq + m.nq]
+            for k in range(n):
+                for p, e in enumerate(ends):
+                    d.qpos[:] = st[k, e, iq:iq + m.nq]
+                    mujoco.mj_kinematics(m, d)
+                    com[s + k, p] = d.xipos[ob]
+                mujoco.mj_setState(m, d, st[k, -1], STATE_SPEC)
+                d.ctrl[:] = ctrl[s + k]
+                mujoco.mj_forward(m, d)
+                ncon[s + k] = int(np.sum(d.contact.dist[:d.ncon] <= 0.0))
+    out = dict(com=com, bad=bad, ncon=ncon, pen=pen)
+    if trajectory:
+        out["traj"] = traj
+    return out
+
+
+# ----------------------------------------------------------------------------- evaluate
+
+def default_backend() -> str:
+    """'mjx' when JAX has an accelerator, else 'c' (MuJoCo C on CPU threads is faster there)."""
+    import jax
+    return "mjx" if jax.default_backend() in ("gpu", "cuda", "rocm", "tpu") else "c"
+
+
+def _result(raw: dict, dirs, cfg: SimConfig, backend: str) -> SimResult:
+    com = raw["com"]
+    disp = np.linalg.norm(com[:, -1] - com[:, 0], axis=-1)
+    bad = raw["bad"] | ~np.all(np.isfinite(com), (1, 2))
+    disp = np.where(np.isfinite(disp), disp, np.inf)
+    ncon = np.where(bad, 0, raw["ncon"]).astype(np.int32)
+    success = (disp < cfg.success_dist) & (ncon > 0) & ~bad
+    return SimResult(success=success, displacement=disp.astype(np.float32), contact_count=ncon,
+                     penetration=np.asarray(raw["pen"], np.float32), diverged=bad,
+                     directions=np.asarray(dirs, np.int8), backend=backend)
+
+
+def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str = "auto",
+             nthread: int | None = None) -> SimResult:
+    """Run the simulation test on a batch of grasps.
+
+    hand: Hand, hand name, or a Scene (then obj and cfg are taken from it; pass obj=None).
+    q [B, Q] grasps (host or device array). key: PRNG key, accepted for API symmetry; the test
+    is deterministic (no randomness), so equal inputs give equal labels.
+    backend: 'mjx', 'c' or 'auto' (see default_backend). nthread: C threads (default all cores).
+    """
+    del key  # the protocol has no random element
+    scene = hand if isinstance(hand, Scene) else make_scene(hand, obj, cfg)
+    q = _check_inputs(scene, q)
+    if backend == "auto":
+        backend = default_backend()
+    if backend not in ("mjx", "c"):
+        raise ValueError(f"backend={backend!r}; valid: 'auto', 'mjx', 'c'")
+    dirs = _closing_directions_np(scene, q)
+    qpos0, ctrl = initial_state(scene, q, dirs)
+    qpen = qpos0.copy()
+    qpen[:, :q.shape[1]] = q
+    raw = (_run_mjx(scene, qpos0, ctrl, qpen) if backend == "mjx"
+           else _run_c(scene, qpos0, ctrl, qpen, nthread))
+    return _result(raw, dirs, scene.cfg, backend)
+
+
+# ----------------------------------------------------------------------------- rendering
+
+def rollout_trajectory(scene: Scene, q: np.ndarray) -> np.ndarray:
+    """qpos per step [T, nq] of one grasp q [Q] on the C path (for rendering)."""
+    q = _check_inputs(scene, np.asarray(q)[None])
+    dirs = _closing_directions_np(scene, q)
+    qpos0, ctrl = initial_state(scene, q, dirs)
+    qpen = qpos0.copy()
+    qpen[:, :q.shape[1]] = q
+    return _run_c(scene, qpos0, ctrl, qpen, nthread=1, trajectory=True)["traj"][0]
+
+
+def render_strip(scene: Scene, traj: np.ndarray, path: str | os.PathLike, n_frames: int = 8,
+                 size: int = 320) -> str:
+    """Save a strip of n_frames images of a trajectory [T, nq] to path (PNG). Uses MuJoCo's
+    offscreen renderer when GL works, else draws the collision geoms with matplotlib.
+    Returns the renderer used ('mujoco' or 'matplotlib')."""
+    idx = np.linspace(0, len(traj) - 1, n_frames).astype(int)
+    m = scene.mj_model
+    d = mujoco.MjData(m)
+    frames, used = [], "mujoco"
+    try:
+        r = mujoco.Renderer(m, size, size)
+        opt = mujoco.MjvOption()
+        opt.geomgroup[:] = [1, 1, 1, 1, 0, 0]
+        cam = mujoco.MjvCamera()
+        mujoco.mjv_defaultFreeCamera(m, cam)
+        cam.lookat[:] = traj[0, -7:-4]
+        cam.distance = 0.5
+        for i in idx:
+            d.qpos[:] = traj[i]
+            mujoco.mj_forward(m, d)
+            r.update_scene(d, cam, opt)
+            frames.append(r.render().copy())
+        r.close()
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, axes = plt.subplots(1, n_frames, figsize=(2.5 * n_frames, 2.8))
+        for ax, f, i in zip(np.atleast_1d(axes), frames, idx):
+            ax.imshow(f)
+            ax.set_title(f"t={(i + 1) * scene.cfg.timestep:.2f}s", fontsize=8)
+            ax.axis("off")
+    except Exception:  # no GL context on this machine: draw the geoms from their poses
+        used = "matplotlib"
+        fig = _matplotlib_strip(scene, traj, idx)
+    fig.savefig(path, dpi=90, bbox_inches="tight")
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+    return used
+
+
+def _matplotlib_strip(scene: Scene, traj, idx):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import trimesh
+
+    m = scene.mj_model
+    d = mujoco.MjData(m)
+    shapes = {}
+    for g in range(m.ngeom):
+        t, s = m.geom_type[g], m.geom_size[g]
+        if not (m.geom_contype[g] or m.geom_conaffinity[g]):
+            continue
+        if t == mujoco.mjtGeom.mjGEOM_MESH:
+            a, n = m.mesh_vertadr[m.geom_dataid[g]], m.mesh_vertnum[m.geom_dataid[g]]
+            v = m.mesh_vert[a:a + n]
+            shapes[g] = trimesh.convex.convex_hull(v)
+        elif t == mujoco.mjtGeom.mjGEOM_BOX:
+            shapes[g] = trimesh.creation.box(extents=2 * s)
+        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            shapes[g] = trimesh.creation.capsule(height=2 * s[1], radius=s[0], count=[8, 8])
+        elif t == mujoco.mjtGeom.mjGEOM_SPHERE:
+            shapes[g] = trimesh.creation.icosphere(1, radius=s[0])
+    fig = plt.figure(figsize=(2.6 * len(idx), 2.8))
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    center = traj[0, -7:-4] + 0.0
+    for k, i in enumerate(idx):
+        ax = fig.add_subplot(1, len(idx), k + 1, projection="3d")
+        d.qpos[:] = traj[i]
+        mujoco.mj_kinematics(m, d)
+        for g, mesh in shapes.items():
+            v = mesh.vertices @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
+            obj = m.geom_bodyid[g] == scene.obj_body
+            ax.add_collection3d(Poly3DCollection(v[mesh.faces], alpha=0.5 if obj else 0.35,
+                                                 facecolor="tab:orange" if obj else "tab:blue",
+                                                 edgecolor="none"))
+        c = center
+        ax.set_xlim(c[0] - .15, c[0] + .15)
+        ax.set_ylim(c[1] - .15, c[1] + .15)
+        ax.set_zlim(c[2] - .15, c[2] + .15)
+        ax.set_title(f"t={(i + 1) * scene.cfg.timestep:.2f}s", fontsize=8)
+        ax.set_axis_off()
+    return fig
+
+
+# ----------------------------------------------------------------------------- CLI
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m mango_jax.sim",
+                                description="Run the grasp simulation test on a file of grasps.")
+    p.add_argument("--hand", required=True, help="converted hand name (hands_mjcf/<hand>)")
+    p.add_argument("--object", required=True, help="object: dataset+name or a mesh path")
+    p.add_argument("--grasps", required=True, help=".npz with q [B, Q]")
+    p.add_argument("--backend", default="auto", choices=["auto", "mjx", "c"])
+    p.add_argument("--render", type=int, default=None, metavar="I",
+                   help="render grasp I's rollout as an image strip")
+    p.add_argument("--out", default="sim_rollout.png", help="image path for --render")
+    p.add_argument("--json", default=None, help="write per-grasp results here")
+    args = p.parse_args(argv)
+    try:
+        with np.load(args.grasps) as z:
+            if "q" not in z:
+                raise ValueError(f"{args.grasps} has no array 'q' (keys: {list(z.keys())})")
+            q = z["q"]
+        scene = make_scene(args.hand, args.object)
+        t = time.perf_counter()
+        r = evaluate(scene, None, q, backend=args.backend)
+        dt = time.perf_counter() - t
+    except (ValueError, KeyError, FileNotFoundError, hands_lib.HandError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"{args.hand} / {args.object}: {len(q)} grasps, backend {r.backend}, {dt:.1f} s "
+          f"({len(q) / dt:.1f} grasps/s), step {scene.cfg.timestep * 1e3:g} ms")
+    print(f"{'i':>4} {'success':>7} {'disp_mm':>8} {'contacts':>8} {'pen_mm':>7} {'diverged':>8}")
+    for i in range(len(q)):
+        print(f"{i:>4} {str(bool(r.success[i])):>7} {1e3 * min(r.displacement[i], 9.99):>8.1f} "
+              f"{r.contact_count[i]:>8d} {1e3 * r.penetration[i]:>7.2f} {str(bool(r.diverged[i])):>8}")
+    s = r.summary()
+    print(f"success rate {s['success_rate']:.3f} ({int(r.success.sum())}/{len(q)}), "
+          f"diverged {s['diverged']}, mean penetration {s['mean_penetration_mm']:.2f} mm")
+    if args.json:
+        Path(args.json).write_text(json.dumps({k: np.asarray(getattr(r, k)).tolist() for k in
+                                               ("success", "displacement", "contact_count",
+                                                "penetration", "diverged")}))
+    if args.render is not None:
+        vscene = make_scene(args.hand, args.object, visual=_has_visual_assets(scene.hand))
+        used = render_strip(vscene, rollout_trajectory(vscene, q[args.render]), args.out)
+        print(f"wrote {args.out} (grasp {args.render}, renderer {used})")
+    return 0
+
+
+def _has_visual_assets(hand) -> bool:
+    try:
+        hand.spec(visual=True).compile()
+        return True
+    except Exception:
+        return False
+
+
+if __name__ == "__main__":
+    sys.exit(main())
