@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mango_jax.fileio import atomic_write
+
 PACKAGE_DATA = Path(__file__).resolve().parent / "data"
 MANIFEST_PATH = PACKAGE_DATA / "manifest.json"
 SPLITS_PATH = PACKAGE_DATA / "splits" / "benchmark.json"
@@ -143,20 +145,6 @@ def _sha256_bytes(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    import tempfile
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def _entry_url(entry: dict, base_url: str | None) -> str:
     if not base_url:
         return entry["url"]
@@ -273,7 +261,7 @@ def download(dest: str | os.PathLike = "assets", only: str | None = None,
                              f"{e['upstream_sha256']}; the download is corrupt or the mirror serves "
                              "another version; rerun, or point --base-url at a faithful mirror")
         blob, info = convert(e, data)
-        _atomic_write(target, blob)
+        atomic_write(target, blob)
         sha = _sha256_bytes(blob)
         if not e.get("conversion") or "rewrite" in e["conversion"]:
             if sha != e["sha256"]:  # deterministic conversions must reproduce the shared copy
@@ -281,12 +269,12 @@ def download(dest: str | os.PathLike = "assets", only: str | None = None,
                 raise AssetError(f"{e['path']}: converted file has sha256 {sha}, expected "
                                  f"{e['sha256']}; report this manifest entry")
         state[e["path"]] = {"sha256": sha, "upstream_sha256": got, **info}
-        _atomic_write(state_path, json.dumps(state, indent=1, sort_keys=True).encode())
+        atomic_write(state_path, json.dumps(state, indent=1, sort_keys=True).encode())
         records.append({"path": e["path"], "status": "written", "matches_shared": sha == e["sha256"],
                         **info})
     for rel, src in (("manifest.json", MANIFEST_PATH), ("splits/benchmark.json", SPLITS_PATH)):
         if not (dest / rel).is_file() or (dest / rel).read_bytes() != src.read_bytes():
-            _atomic_write(dest / rel, src.read_bytes())
+            atomic_write(dest / rel, src.read_bytes())
     return records
 
 

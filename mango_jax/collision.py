@@ -99,7 +99,7 @@ def fit_primitive(mesh: trimesh.Trimesh, cfg: FitConfig = FitConfig()) -> Primit
             cands.append(("box", extents / 2 * s, box_rot))
     if "capsule" in cfg.kinds:
         # local z = longest axis; keep a right-handed frame
-        x, y = box_rot[:, order[1]], box_rot[:, order[2]]
+        x = box_rot[:, order[1]]
         rot = np.stack([x, np.cross(long_axis, x), long_axis], 1)
         rel = pts - centre
         radial = np.linalg.norm(rel - np.outer(rel @ long_axis, long_axis), axis=1)

@@ -20,9 +20,7 @@ import argparse
 import dataclasses
 import io
 import json
-import os
 import sys
-import tempfile
 import time
 import zlib
 from pathlib import Path
@@ -30,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from . import assets
+from .fileio import atomic_write
 from . import synth as synth_lib
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -91,19 +90,6 @@ def _check_training_inputs(hands: list[str], objects: list[str]):
     if bad:
         raise ValueError(f"objects {bad} belong to a test split; training data uses "
                          f"{TRAIN_SPLIT} objects only")
-
-
-def atomic_write(path: Path, data: bytes):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _npz_bytes(**arrays) -> bytes:

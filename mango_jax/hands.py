@@ -25,7 +25,6 @@ import json
 import logging
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import mujoco
@@ -34,6 +33,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from . import assets, collision, kinematics
+from .fileio import atomic_write
 from .urdf import MOVING, HandError, Tree, link_surface, read_urdf
 
 log = logging.getLogger(__name__)
@@ -366,19 +366,6 @@ def canonical_qpos(model: mujoco.MjModel) -> np.ndarray:
     return q
 
 
-def _atomic_write(path: Path, data: bytes):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def convert(urdf_path: str | os.PathLike, out_dir: str | os.PathLike,
             cfg: ConvertConfig = ConvertConfig()) -> Path:
     """Convert a hand URDF into ``out_dir`` (hand.xml, hand.json, keypoints.npz)."""
@@ -399,9 +386,9 @@ def convert(urdf_path: str | os.PathLike, out_dir: str | os.PathLike,
     import io
     buf = io.BytesIO()
     np.savez(buf, **kp)
-    _atomic_write(out_dir / "keypoints.npz", buf.getvalue())
-    _atomic_write(out_dir / "hand.json", (json.dumps(meta, indent=1) + "\n").encode())
-    _atomic_write(out_dir / "hand.xml", xml.encode())
+    atomic_write(out_dir / "keypoints.npz", buf.getvalue())
+    atomic_write(out_dir / "hand.json", (json.dumps(meta, indent=1) + "\n").encode())
+    atomic_write(out_dir / "hand.xml", xml.encode())
     return out_dir
 
 

@@ -32,7 +32,6 @@ import json
 import logging
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -40,6 +39,7 @@ import numpy as np
 import trimesh
 
 from mango_jax import assets
+from mango_jax.fileio import atomic_path
 
 log = logging.getLogger(__name__)
 
@@ -293,17 +293,11 @@ def save_hulls(path: Path, hulls: list[trimesh.Trimesh], meta: dict | None = Non
     path.parent.mkdir(parents=True, exist_ok=True)
     v = np.concatenate([h.vertices for h in hulls]).astype(np.float32)
     f = np.concatenate([h.faces for h in hulls]).astype(np.int32)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         np.savez_compressed(tmp, vertices=v, faces=f,
                             n_vertices=np.array([len(h.vertices) for h in hulls], np.int32),
                             n_faces=np.array([len(h.faces) for h in hulls], np.int32),
                             meta=np.array(json.dumps(meta or {})))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def load_hulls(path: Path) -> list[trimesh.Trimesh]:

@@ -29,7 +29,6 @@ import functools
 import json
 import os
 import sys
-import tempfile
 import time
 import typing
 from pathlib import Path
@@ -44,6 +43,7 @@ import optax
 from jax.scipy.spatial.transform import Rotation
 
 from . import assets, hands, kinematics
+from .fileio import atomic_write
 from .robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame, RobotEncoder,
                             chain_code, chain_index, contact_weights, kin_loss, match_ranks,
                             morph_loss, param_count)
@@ -173,19 +173,6 @@ def config_from_dict(d: dict, cls=PretrainConfig):
             val = tuple(val)
         kwargs[key] = val
     return cls(**kwargs)
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def split_hands(split: str) -> list[str]:
@@ -442,7 +429,7 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
     workdir = Path(workdir)
     names = training_hands(cfg)
     _check_resumable(workdir, cfg)
-    _atomic_write_text(workdir / "config.json", json.dumps(config_to_dict(cfg), indent=1) + "\n")
+    atomic_write(workdir / "config.json", json.dumps(config_to_dict(cfg), indent=1) + "\n")
 
     samplers = [make_sampler(hands.load_hand(n), cfg) for n in names]
     n_kp = {int(s.arrays.keypoints.body.shape[0]) for s in samplers}
@@ -542,11 +529,7 @@ def export_release(workdir: str | os.PathLike, out: str | os.PathLike) -> Path:
     blob = {"config": json.dumps(config_to_dict(cfg)), "step": step,
             "params": jax.device_get(params)}
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.")
-    with os.fdopen(fd, "wb") as f:
-        f.write(flax.serialization.msgpack_serialize(blob))
-    os.replace(tmp, out)
+    atomic_write(out, flax.serialization.msgpack_serialize(blob))
     return out
 
 
@@ -676,10 +659,10 @@ def main(argv: list[str] | None = None) -> int:
                 name = f"{Path(wd).name} (step {step}{', no_kin' if cfg.no_kin else ''})"
                 results[name] = res
                 tag = "" if args.pair_max_angle == 0 else f"_pair{args.pair_max_angle:g}"
-                _atomic_write_text(Path(wd) / f"eval{tag}.json", json.dumps(res, indent=1) + "\n")
+                atomic_write(Path(wd) / f"eval{tag}.json", json.dumps(res, indent=1) + "\n")
             print(format_table(results), flush=True)
             if args.out:
-                _atomic_write_text(Path(args.out), json.dumps(results, indent=1) + "\n")
+                atomic_write(Path(args.out), json.dumps(results, indent=1) + "\n")
         else:
             if not args.out:
                 p.error("export needs --out FILE")

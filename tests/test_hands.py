@@ -2,10 +2,8 @@
 from __future__ import annotations
 
 import filecmp
-import json
 import re
 import shutil
-from pathlib import Path
 
 import jax
 import mujoco
