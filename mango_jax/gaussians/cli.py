@@ -2,7 +2,7 @@
 
   fit [OBJECT|MESH_PATH ...] [--all] [--out DIR] [--config gpu|cpu] [--set key=value ...] [--force]
       Fit Gaussians (+ both ablation variants) per object; writes DIR/<name>.npz and .ply,
-      DIR/mesh_fitted/<name>.npz, DIR/point_cloud/<name>.npz. Done objects are skipped (resume).
+      DIR/mesh_fitted/<name>.npz, DIR/point_cloud/<name>.npz. Done objects are skipped (resume) unless their mesh changed.
   quality [--out DIR] [--json FILE] [--markdown FILE]
       Metrics of all three methods for every fitted object; per-object table + summary.
   sheet [--out DIR] [--png FILE] [--variants]
@@ -61,15 +61,20 @@ def cmd_fit(args) -> int:
     out = Path(args.out)
     print(f"gaussians fit: {len(targets)} objects -> {out}; config={args.config} "
           f"devices={jax.devices()}", flush=True)
-    todo = []
+    todo, stale = [], 0
     for t in targets:
         stem = _file_name(Path(t).stem if Path(t).suffix else t)
         done = (out / f"{stem}.npz").is_file() and (out / f"{stem}.ply").is_file() and all(
             (out / v / f"{stem}.npz").is_file() for v in VARIANTS)
         if done and not args.force:
-            continue
+            # a mesh that changed since its fit (new repair, edited file) is refit, not skipped
+            recorded = io.load_npz(out / f"{stem}.npz")[1]["meta"].get("mesh_sha256")
+            if recorded == load_mesh(t).sha256:
+                continue
+            stale += 1
         todo.append(t)
-    print(f"{len(targets) - len(todo)} already done, {len(todo)} to fit", flush=True)
+    print(f"{len(targets) - len(todo)} already done, {len(todo)} to fit ({stale} stale: mesh changed)",
+          flush=True)
     failures = []
     for t in tqdm(todo, desc="gaussians", unit="obj"):
         try:
