@@ -9,7 +9,7 @@ STAGES = {
     "assets": "mango_jax.assets",
     "hands": "mango_jax.hands",
     "objects": "mango_jax.objects",
-    "gaussians": "mango_jax.gaussians",
+    "gaussians": "mango_jax.gaussians.cli",
     "sim": "mango_jax.sim",
     "pretrain": "mango_jax.pretrain",
     "data": "mango_jax.graspdata",

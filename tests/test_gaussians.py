@@ -240,3 +240,28 @@ def test_duplicate_faces_are_dropped():
     assert n == 4 and len(out.faces) == len(box.faces)
     np.testing.assert_array_equal(out.faces, box.faces)  # the original (first) copies are kept
     assert drop_duplicate_faces(box)[1] == 0
+
+
+def test_cli_fit_resumes_and_refits_changed_meshes(tmp_path, cube_fit, capsys):
+    """`fit` writes all files, skips done objects, and refits one whose mesh hash changed."""
+    from mango_jax.gaussians import cli
+    sets = [f"--set={k}={v}" for k, v in {
+        "render.size": 32, "render.n_views": 10, "render.tile": 8, "render.tile_k": 64,
+        "densify.iters": 150, "densify.capacity": 512, "densify.init_points": 256,
+        "densify.densify_from": 20, "densify.densify_until": 120, "densify.densify_every": 20,
+        "densify.opa_warmup": 50, "refine.iters": 100, "refine.n_samples": 2048}.items()]
+    args = ["fit", "contactdb+cube_small", "--out", str(tmp_path), "--config", "cpu", *sets]
+    assert cli.main(args) == 0
+    stem = "contactdb+cube_small"
+    for f in (f"{stem}.npz", f"{stem}.ply", f"mesh_fitted/{stem}.npz", f"point_cloud/{stem}.npz"):
+        assert (tmp_path / f).is_file(), f
+    prim, info = io.load_npz(tmp_path / f"{stem}.npz")
+    assert info["meta"]["mesh_sha256"] == load_mesh(stem).sha256
+    capsys.readouterr()
+    assert cli.main(args) == 0
+    assert "1 already done, 0 to fit" in capsys.readouterr().out
+    info["meta"]["mesh_sha256"] = "0" * 64       # as if the mesh had changed since the fit
+    io.save_npz(tmp_path / f"{stem}.npz", prim, name=info["name"], kind=info["kind"], meta=info["meta"])
+    assert cli.main(args) == 0
+    assert "0 already done, 1 to fit (1 stale" in capsys.readouterr().out
+    assert io.load_npz(tmp_path / f"{stem}.npz")[1]["meta"]["mesh_sha256"] == load_mesh(stem).sha256

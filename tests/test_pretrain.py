@@ -295,3 +295,15 @@ def test_evaluate_reports_per_hand_metrics():
     assert P.evaluate(params, TINY, ["barrett"], n_pairs=4) == res
     table = P.format_table({"init": res})
     assert "barrett" in table and table.count("\n") == 2
+
+
+@pytest.mark.parametrize("release", ["robot_encoder.msgpack", "robot_encoder_nokin.msgpack"])
+def test_committed_release_matches_keypoints_far_above_chance(release):
+    """The committed encoders load on this machine and still do what RESULTS.md says: on the
+    zero-shot hand, most keypoints' partners rank near the top (chance: top-1 1/256, rank 128.5)."""
+    from pathlib import Path
+    path = Path(P.__file__).parent / "data" / release
+    cfg, params = P.load_release(path)
+    assert cfg.no_kin == ("nokin" in release)
+    m = P.evaluate(params, cfg, ["sharpawave"], n_pairs=4)["sharpawave"]
+    assert m["top1"] > 0.1 and m["mean_rank"] < 30, m
