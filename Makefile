@@ -40,6 +40,10 @@ gaussians: $(STAMP)
 	$(BIN)/python -m mango_jax gaussians fit --all --config $(GAUSSIANS_CONFIG)
 	$(BIN)/python -m mango_jax gaussians quality --json experiments/results/gaussians_quality.json --markdown experiments/results/gaussians_tables.md
 
+# Simulation test on mixed-quality grasps per hand: success and throughput, C (and MJX where a GPU is).
+sim: $(STAMP)
+	$(BIN)/python experiments/bench_sim.py --hands shadowhand,allegro,barrett --object contactdb+cube_medium --batches 1024 --c-batch 64 --out runs/bench_sim.json
+
 # Both encoders (with and without L_kin), evaluated side by side, exported as release files.
 PRETRAIN_ARGS ?=
 pretrain: $(STAMP)
@@ -57,8 +61,11 @@ baseline: $(STAMP)
 	$(BIN)/python -m mango_jax data baseline
 	$(BIN)/python -m mango_jax data report
 
+# Benchmarks (not tests): results are written under runs/ and copied into experiments/RESULTS.md by hand.
 bench: $(STAMP)
 	$(BIN)/python experiments/bench_fk.py
+	$(BIN)/python experiments/bench_sim.py --object contactdb+cube_medium --batches 1024,4096 --out runs/bench_sim.json
+	$(BIN)/python experiments/bench_gaussians.py --n 4 --batch 0 --json runs/bench_gaussians.json
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache

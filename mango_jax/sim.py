@@ -67,8 +67,8 @@ class SimConfig:
     friction: float = 3.0              # sliding friction on every hand and object geom
     density: float = 500.0             # kg/m^3
     # Hand joints: critically damped position servos with armature (see module docstring).
-    joint_kp: float = 10.0             # N m/rad
-    joint_armature: float = 0.004      # kg m^2: w = sqrt(kp/armature) = 50 rad/s, w*dt = 0.25
+    joint_kp: float = 3.0              # N m/rad (10 flung light objects out of marginal grasps)
+    joint_armature: float = 0.004      # kg m^2: w = sqrt(kp/armature) = 27 rad/s, w*dt = 0.14
     joint_force_limit: float = 5.0     # N m; caps the servo torque
     # Wrist: six virtual joints held by stiff servos (armature bounds the frequency likewise).
     wrist_kp_lin: float = 5000.0       # N/m
@@ -80,7 +80,7 @@ class SimConfig:
     solver: str = "newton"
     iterations: int = 4
     ls_iterations: int = 8
-    cone: str = "pyramidal"
+    cone: str = "elliptic"             # pyramidal at friction 3 made MJX and C disagree far more
     condim: int = 3
     max_contact_points: int = 64       # MJX contact budget (most penetrating kept); -1: all
     max_geom_pairs: int = -1           # MJX broad-phase budget of geom pairs; -1: all
