@@ -13,12 +13,13 @@ from mango_jax.gaussians import config, fit, io, raster, raycast, variants
 from mango_jax.gaussians.mesh import MeshError, load_mesh
 
 # Small enough for ~1 minute on 2 cores; sphere and cube share one compilation (same shapes).
-TEST_CFG = config.override(config.cpu_config(), {
+TEST_SETS = {
     "render.size": 32, "render.n_views": 10, "render.tile": 8, "render.tile_k": 64,
     "densify.iters": 150, "densify.capacity": 512, "densify.init_points": 256,
     "densify.densify_from": 20, "densify.densify_until": 120, "densify.densify_every": 20,
     "densify.opa_warmup": 50, "refine.iters": 100, "refine.n_samples": 2048,
-})
+}
+TEST_CFG = config.override(config.cpu_config(), TEST_SETS)
 
 
 def _camera(size):
@@ -245,11 +246,7 @@ def test_duplicate_faces_are_dropped():
 def test_cli_fit_resumes_and_refits_changed_meshes(tmp_path, cube_fit, capsys):
     """`fit` writes all files, skips done objects, and refits one whose mesh hash changed."""
     from mango_jax.gaussians import cli
-    sets = [f"--set={k}={v}" for k, v in {
-        "render.size": 32, "render.n_views": 10, "render.tile": 8, "render.tile_k": 64,
-        "densify.iters": 150, "densify.capacity": 512, "densify.init_points": 256,
-        "densify.densify_from": 20, "densify.densify_until": 120, "densify.densify_every": 20,
-        "densify.opa_warmup": 50, "refine.iters": 100, "refine.n_samples": 2048}.items()]
+    sets = [f"--set={k}={v}" for k, v in TEST_SETS.items()]  # the same compiled shapes as TEST_CFG
     args = ["fit", "contactdb+cube_small", "--out", str(tmp_path), "--config", "cpu", *sets]
     assert cli.main(args) == 0
     stem = "contactdb+cube_small"
