@@ -41,6 +41,8 @@ def main():
     p.add_argument("--iterations", type=int, default=None)
     p.add_argument("--no-mjx", action="store_true")
     p.add_argument("--no-c", action="store_true")
+    p.add_argument("--mjx-on-cpu", action="store_true",
+                   help="run MJX even when JAX has no accelerator (minutes of compile, slow)")
     p.add_argument("--budget", type=float, default=330.0)
     p.add_argument("--out", default=None)
     a = p.parse_args()
@@ -54,6 +56,9 @@ def main():
     T = cfg.total_steps
     rows = []
     device = str(jax.devices()[0])
+    if jax.default_backend() == "cpu" and not a.mjx_on_cpu and not a.no_mjx:
+        print("no accelerator: MJX skipped (C only); pass --mjx-on-cpu to time MJX on this CPU", flush=True)
+        a.no_mjx = True
     for hand in a.hands.split(","):
         q, _ = sim_grasps.mixed_grasps(hand, a.object, a.n_grasps, seed=0)
         if not a.no_c:
