@@ -55,12 +55,18 @@ def _pregrasps(hand, obj, n, rng, gap):
     body = np.asarray(kp.body)
     palm = np.flatnonzero(body == body.min())
     q0 = hands.canonical_qpos(hand.mj_model)
+    # Keypoints live in their body's frame; the wrist joints move the root. Take the palm body's
+    # pose in the root frame at the canonical pose (identity for hands whose root is the palm).
+    d = mujoco.MjData(hand.mj_model)
+    d.qpos[:] = q0
+    mujoco.mj_kinematics(hand.mj_model, d)
+    rb, tb = d.xmat[body.min()].reshape(3, 3).copy(), d.xpos[body.min()].copy()
     out = np.tile(q0, (n, 1))
     for i in range(n):
         j = rng.integers(len(pts))
         p, nn = pts[j].astype(float), nrm[j].astype(float)
         k = palm[rng.integers(len(palm))]
-        l, nl = np.asarray(kp.local[k], float), np.asarray(kp.normal[k], float)
+        l, nl = rb @ np.asarray(kp.local[k], float) + tb, rb @ np.asarray(kp.normal[k], float)
         r = _align(nl / np.linalg.norm(nl), -nn)
         r = Rotation.from_rotvec(nn * rng.uniform(-np.pi, np.pi)).as_matrix() @ r
         t = p + rng.uniform(*gap) * nn - r @ l
