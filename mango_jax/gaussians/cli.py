@@ -61,15 +61,20 @@ def cmd_fit(args) -> int:
     out = Path(args.out)
     print(f"gaussians fit: {len(targets)} objects -> {out}; config={args.config} "
           f"devices={jax.devices()}", flush=True)
-    todo, stale = [], 0
+    todo, stale, loaded = [], 0, {}
     for t in targets:
         stem = _file_name(Path(t).stem if Path(t).suffix else t)
         done = (out / f"{stem}.npz").is_file() and (out / f"{stem}.ply").is_file() and all(
             (out / v / f"{stem}.npz").is_file() for v in VARIANTS)
         if done and not args.force:
-            # a mesh that changed since its fit (new repair, edited file) is refit, not skipped
+            # a mesh that changed since its fit (new repair, edited file) is refit, not skipped;
+            # one that no longer loads goes to the fit loop, which reports it
             recorded = io.load_npz(out / f"{stem}.npz")[1]["meta"].get("mesh_sha256")
-            if recorded == load_mesh(t).sha256:
+            try:
+                loaded[t] = load_mesh(t)
+            except (ValueError, KeyError, FileNotFoundError):
+                loaded[t] = None
+            if loaded[t] is not None and recorded == loaded[t].sha256:
                 continue
             stale += 1
         todo.append(t)
@@ -78,7 +83,7 @@ def cmd_fit(args) -> int:
     failures = []
     for t in tqdm(todo, desc="gaussians", unit="obj"):
         try:
-            mi = load_mesh(t)
+            mi = loaded.get(t) or load_mesh(t)   # loaded above when checked for staleness
         except (ValueError, KeyError, FileNotFoundError) as e:
             failures.append((t, str(e)))
             tqdm.write(f"skip {t}: {e}")
