@@ -2,8 +2,13 @@
 
     python experiments/sim_agreement.py --n 128 --out experiments/results/sim_agreement.json
 
-Grasps come from experiments/sim_grasps.py (squeezed, perturbed, weak). Writes per-hand counts,
-agreement and success rates of both paths as JSON (atomically; hands already done are skipped).
+Grasps come from experiments/sim_grasps.py (squeezed, perturbed, weak), or with ``--synth OBJECT``
+from the synthesiser's judged training candidates of that object (the grasps the judge is used on:
+``mango_jax.graspdata.CANDIDATES_DIR``, first n in file order). Writes per-hand counts, agreement and
+success rates of both paths as JSON (atomically; hands already done are skipped).
+
+    python experiments/sim_agreement.py --synth contactdb+alarm_clock --hands barrett,allegro \
+        --out experiments/results/sim_agreement_synth.json
 """
 from __future__ import annotations
 
@@ -34,6 +39,7 @@ def main():
     p.add_argument("--iterations", type=int, default=None, help="override SimConfig.iterations")
     p.add_argument("--ls-iterations", type=int, default=None)
     p.add_argument("--hands", default=None, help="comma-separated subset of the hands")
+    p.add_argument("--synth", default=None, help="use judged training candidates of this object")
     p.add_argument("--out", default="experiments/results/sim_agreement.json")
     a = p.parse_args()
     import faulthandler
@@ -43,7 +49,17 @@ def main():
     for hand, obj, min_bodies in PAIRS:
         if hand in res or (a.hands and hand not in a.hands.split(",")):
             continue
-        q, tag = sim_grasps.mixed_grasps(hand, obj, a.n, a.seed, min_bodies=min_bodies)
+        if a.synth:
+            from mango_jax import graspdata
+            obj = a.synth
+            f = graspdata.candidate_path(graspdata.CANDIDATES_DIR, hand, obj, 0)
+            if not f.is_file():
+                print(f"{hand}: no candidates {f}; skipped", flush=True)
+                continue
+            q = np.load(f)["q"][:a.n].astype(np.float64)
+            tag = np.zeros(len(q), np.int64)     # one kind: synthesised
+        else:
+            q, tag = sim_grasps.mixed_grasps(hand, obj, a.n, a.seed, min_bodies=min_bodies)
         print(hand, "grasps", np.bincount(tag, minlength=4).tolist(), flush=True)
         # Small MJX chunks on CPU: at batch 128 XLA:CPU stalled here (all threads idle, see sim.md).
         over = {k: v for k, v in dict(iterations=a.iterations, ls_iterations=a.ls_iterations).items()

@@ -35,6 +35,9 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 GRASPS_DIR = assets.PACKAGE_DATA / "grasps"
 RESULTS_DIR = REPO_ROOT / "experiments" / "results"
 BASELINE_CACHE = RESULTS_DIR / "graspdata_baseline"
+# Every judged candidate (small; committed): the resume state, and what the report's stats and
+# any later round are computed from.
+CANDIDATES_DIR = RESULTS_DIR / "graspdata_candidates"
 REPORT = RESULTS_DIR / "graspdata.md"
 TRAIN_SPLIT = "cmap.train"
 TEST_SPLITS = ("cmap.test", "ycb_novel.test")
@@ -44,10 +47,12 @@ TEST_SPLITS = ("cmap.test", "ycb_novel.test")
 class DataConfig:
     """Training-set generation. Duplicate thresholds: two grasps are near-duplicates when the
     wrists are within ``dup_trans`` m and ``dup_rot`` rad and every joint within ``dup_joint`` rad."""
-    n_candidates: int = 512            # synthesised per round and pair (one batch)
+    n_candidates: int = 256            # synthesised per round and pair
     max_rounds: int = 4                # rounds per pair until min_per_pair successes
     min_per_pair: int = 100
-    max_per_pair: int = 150            # kept per pair (most diverse first: greedy order)
+    max_per_pair: int = 150            # kept per pair (lowest energy first, duplicates dropped)
+    objects_per_call: int = 16         # objects synthesised together in one accelerator call
+    prefilter_dist: float = 0.0        # > 0: skip simulating candidates with contacts this far (m)
     dup_trans: float = 0.01
     dup_rot: float = 0.15
     dup_joint: float = 0.15
@@ -146,83 +151,246 @@ def pair_path(out: Path, hand: str, obj: str) -> Path:
     return Path(out) / hand / f"{obj}.npz"
 
 
-def make_pair(hand, obj_name: str, cfg: DataConfig, synth_fn, hg, out: Path,
-              backend: str = "auto") -> dict:
-    """Synthesise, judge and store the grasps of one (hand, object) pair. Returns its stats."""
+def candidate_path(cand: Path, hand: str, obj: str, rnd: int) -> Path:
+    return Path(cand) / hand / f"{obj}.r{rnd}.npz"
+
+
+def _load_npz(path: Path) -> dict:
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def synth_objects(hand, names: list[str], keys_of, paths: list[Path], synth_cfg, fn, hg,
+                  objects_per_call: int, on_written=None, deadline: float | None = None) -> bool:
+    """Synthesise candidates for several objects per accelerator call and write one file each.
+
+    names: objects (those whose path exists are skipped); keys_of(name) -> (seed [] or [B], keys [B]);
+    paths[i]: the candidate file of names[i]; fn: ``make_synth_fn(hand, cfg, over_objects=True)``.
+    The last chunk is padded with repeats so every call has the same shape (one compile).
+    on_written(i) is called after file i is written (the caller judges it meanwhile).
+    Returns False when the deadline (time.time() value) stopped it early.
+    """
     import jax
+    todo = [i for i, pth in enumerate(paths) if not pth.is_file()]
+    chunks = [todo[s:s + objects_per_call] for s in range(0, len(todo), objects_per_call)]
+
+    def dispatch(idx):
+        # JAX dispatch is asynchronous: the host builds the next chunk's geometry meanwhile.
+        pad = idx + [idx[-1]] * (objects_per_call - len(idx))
+        ogs = [object_geometry(names[i], synth_cfg)[1] for i in pad[:len(idx)]]
+        ogs += [ogs[-1]] * (objects_per_call - len(idx))
+        seeds_keys = [keys_of(names[i]) for i in pad]
+        keys = jax.numpy.stack([k for _, k in seeds_keys])
+        return idx, seeds_keys, time.time(), fn(hand.mjx_model, hg, synth_lib.stack_objects(ogs), keys)
+
+    nxt = dispatch(chunks[0]) if chunks else None
+    for c in range(len(chunks)):
+        idx, seeds_keys, t0, r = nxt
+        stop = deadline is not None and time.time() > deadline
+        nxt = dispatch(chunks[c + 1]) if c + 1 < len(chunks) and not stop else None
+        r = jax.tree_util.tree_map(np.asarray, jax.block_until_ready(r))
+        dt = (time.time() - t0) / len(idx)   # wall time of the call (the first includes compilation)
+        for j, i in enumerate(idx):
+            n = r.q.shape[1]
+            arrays = dict(q=r.q[j].astype(np.float32), contacts=r.contacts[j], energy=r.energy[j],
+                          accept_rate=r.accept_rate[j],
+                          seed=np.broadcast_to(np.asarray(seeds_keys[j][0], np.int64), (n,)).copy(),
+                          key_index=np.arange(n), synth_seconds=np.asarray(dt),
+                          **{f"e_{k}": v[j] for k, v in r.terms.items()})
+            atomic_write(paths[i], _npz_bytes(**arrays))
+            if on_written is not None:
+                on_written(i)
+        if nxt is None and c + 1 < len(chunks):
+            return False
+    return True
+
+
+def judge_file(path: Path, scene, backend: str = "auto", prefilter_dist: float = 0.0,
+               nthread: int | None = None) -> dict:
+    """Add simulation results to a candidate file (rewritten atomically); no-op when present.
+
+    prefilter_dist > 0: candidates whose contacts end farther than this from the surface are
+    counted as failures without being simulated (``simulated`` says which were)."""
     from . import sim
-    obj, og = object_geometry(obj_name, cfg.synth)
-    scene = sim.make_scene(hand, obj)
-    qs, res, seeds, rounds = [], [], [], 0
-    t_synth = t_sim = 0.0
-    n_ok = 0
-    while rounds < cfg.max_rounds and n_ok < cfg.min_per_pair:
-        seed = stable_seed(cfg.seed, hand.name, obj_name, rounds)
-        t0 = time.time()
-        r = synth_fn(hand.mjx_model, hg, og, jax.random.split(jax.random.key(seed), cfg.n_candidates))
-        q = np.asarray(jax.block_until_ready(r.q))
-        t_synth += time.time() - t0
-        t0 = time.time()
-        s = sim.evaluate(scene, None, q, backend=backend)
-        t_sim += time.time() - t0
-        terms = {k: np.asarray(v) for k, v in r.terms.items()}
-        qs.append(q)
-        res.append(dict(success=s.success, displacement=s.displacement, contact_count=s.contact_count,
-                        penetration=s.penetration, energy=np.asarray(r.energy),
-                        **{f"e_{k}": v for k, v in terms.items()}))
-        seeds.append(np.full(len(q), seed, np.int64))
-        n_ok += int(s.success.sum())
-        rounds += 1
-    q = np.concatenate(qs)
-    fields = {k: np.concatenate([r[k] for r in res]) for k in res[0]}
-    seed = np.concatenate(seeds)
-    ok = np.nonzero(fields["success"])[0]
+    z = _load_npz(path)
+    if "success" in z:
+        return z
+    q = z["q"]
+    run = (z["e_max_contact_dist"] <= prefilter_dist) if prefilter_dist > 0 else np.ones(len(q), bool)
+    n = len(q)
+    out = dict(success=np.zeros(n, bool), displacement=np.full(n, np.inf, np.float32),
+               contact_count=np.zeros(n, np.int32), penetration=np.full(n, np.nan, np.float32),
+               diverged=np.zeros(n, bool))
+    t0 = time.time()
+    if run.any():
+        r = sim.evaluate(scene, None, q[run], backend=backend, nthread=nthread)
+        for k in out:
+            out[k][run] = getattr(r, k)
+    z.update(out, simulated=run, sim_seconds=np.asarray(time.time() - t0))
+    atomic_write(path, _npz_bytes(**z))
+    return z
+
+
+def _judged_rounds(cand: Path, hand: str, obj: str) -> list[dict]:
+    out, r = [], 0
+    while (p := candidate_path(cand, hand, obj, r)).is_file():
+        z = _load_npz(p)
+        if "success" not in z:
+            break
+        out.append(z)
+        r += 1
+    return out
+
+
+def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path) -> dict:
+    """Keep the diverse successes of every judged round of one pair; write the pair file."""
+    rounds = _judged_rounds(cand, hand.name, obj_name)
+    if not rounds:
+        raise FileNotFoundError(f"no judged candidates of {hand.name}/{obj_name} under {cand}")
+    skip = ("synth_seconds", "sim_seconds")
+    f = {k: np.concatenate([z[k] for z in rounds]) for k in rounds[0] if k not in skip}
+    q = f["q"]
+    ok = np.nonzero(f["success"])[0]
     # Lowest energy first, so the greedy filter keeps the better of two near-duplicates.
-    ok = ok[np.argsort(fields["energy"][ok], kind="stable")]
-    keep = ok[near_duplicate_keep(q[ok], cfg)][:cfg.max_per_pair]
+    ok = ok[np.argsort(f["energy"][ok], kind="stable")]
+    uniq = ok[near_duplicate_keep(q[ok], cfg)]
+    keep = uniq[:cfg.max_per_pair]
     stats = dict(hand=hand.name, object=obj_name, n_candidates=int(len(q)), n_success=int(len(ok)),
-                 n_kept=int(len(keep)), n_duplicates=int(len(ok) - len(near_duplicate_keep(q[ok], cfg))),
-                 synth_seconds=round(t_synth, 2), sim_seconds=round(t_sim, 2), rounds=rounds,
-                 diversity=joint_diversity(q[keep]),
-                 success_rate=float(len(ok) / len(q)))
-    arrays = dict(q=q[keep].astype(np.float32), seed=seed[keep],
-                  joint_names=np.asarray(hand.joint_names), hand=np.asarray(hand.name),
+                 n_simulated=int(f["simulated"].sum()), n_kept=int(len(keep)),
+                 n_duplicates=int(len(ok) - len(uniq)), rounds=len(rounds),
+                 synth_seconds=round(float(sum(z["synth_seconds"] for z in rounds)), 2),
+                 sim_seconds=round(float(sum(z["sim_seconds"] for z in rounds)), 2),
+                 diversity=joint_diversity(q[keep]), success_rate=float(len(ok) / len(q)))
+    arrays = dict(joint_names=np.asarray(hand.joint_names), hand=np.asarray(hand.name),
                   object=np.asarray(obj_name), stats=np.asarray(json.dumps(stats)),
                   config=np.asarray(json.dumps(dataclasses.asdict(cfg))),
-                  **{k: v[keep] for k, v in fields.items()})
+                  **{k: v[keep] for k, v in f.items() if k != "simulated"})
+    arrays["q"] = arrays["q"].astype(np.float32)
     atomic_write(pair_path(out, hand.name, obj_name), _npz_bytes(**arrays))
     return stats
 
 
+class _Judge:
+    """Judges candidate files on a worker thread while the accelerator synthesises the next
+    chunk (MuJoCo C releases the GIL), so synthesis and simulation overlap."""
+
+    def __init__(self, hand, backend: str, prefilter: float, nthread: int | None):
+        from concurrent.futures import ThreadPoolExecutor
+        self.hand, self.backend, self.prefilter, self.nthread = hand, backend, prefilter, nthread
+        self.pool = ThreadPoolExecutor(1)
+        self.futures = []
+
+    def submit(self, obj_name: str, path: Path):
+        self.futures.append(self.pool.submit(self._run, obj_name, path))
+
+    def _run(self, obj_name, path):
+        from . import sim
+        return obj_name, judge_file(path, sim.make_scene(self.hand, obj_name), self.backend,
+                                    self.prefilter, self.nthread)
+
+    def results(self):
+        for fut in self.futures:
+            yield fut.result()
+        self.futures = []
+
+
+def _pair_open(out: Path, hand: str, obj: str, cfg: DataConfig) -> bool:
+    """A pair still needs work: no pair file, or one finalised short of ``min_per_pair``
+    successes with rounds left (e.g. judged on a CPU host); its candidates are reused."""
+    p = pair_path(out, hand, obj)
+    if not p.is_file():
+        return True
+    with np.load(p) as z:
+        st = json.loads(str(z["stats"]))
+    return st["n_success"] < cfg.min_per_pair and st["rounds"] < cfg.max_rounds
+
+
 def make_data(hand_names: list[str] | None = None, object_names: list[str] | None = None,
               cfg: DataConfig = DataConfig(), out: Path = GRASPS_DIR, backend: str = "auto",
-              max_minutes: float | None = None) -> list[dict]:
-    """Run ``make_pair`` for every pair not yet on disk; stop starting pairs after max_minutes."""
+              max_minutes: float | None = None, cand: Path = CANDIDATES_DIR,
+              phase: str = "all", nthread: int | None = None) -> list[dict]:
+    """Generate the training set, round by round over all pending pairs of a hand.
+
+    Round r synthesises ``n_candidates`` per pair still short of ``min_per_pair`` successes
+    (``objects_per_call`` objects per accelerator call) into ``cand/<hand>/<obj>.r<r>.npz``,
+    judges them with the simulation test, and after the last round every pair's diverse
+    successes go to ``out/<hand>/<obj>.npz``. Every file is written atomically and existing
+    ones are reused, so an interrupted run resumes. phase: 'synth' (candidates only, e.g. on
+    a GPU host), 'judge' (simulate and finalise existing candidates) or 'all'.
+    """
     from tqdm import tqdm
     from . import hands as hands_lib
+    import jax
+    if phase not in ("all", "synth", "judge"):
+        raise ValueError(f"phase={phase!r}; valid: 'all', 'synth', 'judge'")
     hand_names = hand_names or seen_hands()
     object_names = object_names or assets.split_objects(TRAIN_SPLIT)
     _check_training_inputs(hand_names, object_names)
-    t_start = time.time()
+    deadline = None if max_minutes is None else time.time() + 60 * max_minutes
     done = []
     for hn in hand_names:
-        todo = [o for o in object_names if not pair_path(out, hn, o).is_file()]
-        if not todo:
+        pending = [o for o in object_names if _pair_open(out, hn, o, cfg)]
+        if not pending:
             print(f"{hn}: all {len(object_names)} pairs done", flush=True)
             continue
         hand = hands_lib.load_hand(hn)
-        hg = synth_lib.hand_geometry(hand, cfg.synth)
-        fn = synth_lib.make_synth_fn(hand, cfg.synth)
-        bar = tqdm(todo, desc=hn, unit="pair")
-        for o in bar:
-            if max_minutes is not None and time.time() - t_start > 60 * max_minutes:
-                print(f"time limit of {max_minutes} min reached; rerun to resume", flush=True)
+        hg = fn = None
+        judge = _Judge(hand, backend, cfg.prefilter_dist, nthread)
+        n_ok = {o: 0 for o in pending}
+        for rnd in range(cfg.max_rounds):
+            need = []
+            for o in pending:
+                judged = _judged_rounds(cand, hn, o)
+                n_ok[o] = sum(int(z["success"].sum()) for z in judged)
+                if len(judged) != rnd or n_ok[o] >= cfg.min_per_pair:
+                    continue        # done with this round, enough successes, or unjudged
+                if phase == "judge" and not candidate_path(cand, hn, o, rnd).is_file():
+                    continue
+                need.append(o)
+            if not need:
+                break
+            paths = [candidate_path(cand, hn, o, rnd) for o in need]
+            bar = tqdm(total=len(need), desc=f"{hn} round {rnd}", unit="pair")
+            if phase != "judge":
+                if hg is None:
+                    hg = synth_lib.hand_geometry(hand, cfg.synth)
+                    fn = synth_lib.make_synth_fn(hand, cfg.synth, over_objects=True)
+                keys_of = lambda o, r=rnd: (lambda sd: (sd, jax.random.split(jax.random.key(sd),
+                                            cfg.n_candidates)))(stable_seed(cfg.seed, hn, o, r))
+                on_written = ((lambda i: judge.submit(need[i], paths[i])) if phase == "all"
+                              else (lambda i: bar.update()))
+                for i, pth in enumerate(paths):   # already synthesised: judge now
+                    if pth.is_file() and phase == "all":
+                        judge.submit(need[i], pth)
+                finished = synth_objects(hand, need, keys_of, paths, cfg.synth, fn, hg,
+                                         cfg.objects_per_call, on_written, deadline)
+            else:
+                for i, pth in enumerate(paths):
+                    if pth.is_file():
+                        judge.submit(need[i], pth)
+                finished = all(p.is_file() for p in paths)
+            for o, z in judge.results():
+                n_ok[o] = sum(int(zz["success"].sum()) for zz in _judged_rounds(cand, hn, o))
+                bar.update()
+                bar.set_postfix(obj=o.split("+")[-1], ok=f"{int(z['success'].sum())}/{len(z['q'])}")
+            bar.close()
+            if not finished:
+                print("time limit reached; rerun to resume", flush=True)
                 return done
-            st = make_pair(hand, o, cfg, fn, hg, out, backend)
-            done.append(st)
-            bar.set_postfix(obj=o.split("+")[-1], ok=f"{st['n_success']}/{st['n_candidates']}",
-                            kept=st["n_kept"], synth_s=st["synth_seconds"], sim_s=st["sim_seconds"])
-            tqdm.write(json.dumps(st))
+            if phase == "synth":
+                break           # later rounds depend on the judgement
+        if phase == "synth":
+            continue
+        for o in pending:
+            judged = _judged_rounds(cand, hn, o)
+            # 'judge' finalises with what was synthesised (no accelerator for more rounds); a
+            # later 'all' run reopens pairs left short (see _pair_open).
+            complete = len(judged) == cfg.max_rounds or n_ok[o] >= cfg.min_per_pair
+            unjudged = candidate_path(cand, hn, o, len(judged)).is_file()
+            if judged and (complete or (phase == "judge" and not unjudged)):
+                st = finalize_pair(hand, o, cfg, cand, out)
+                done.append(st)
+                tqdm.write(json.dumps(st))
     return done
 
 
@@ -288,7 +456,8 @@ def contact_prior(hand, cfg: PriorConfig = PriorConfig(), grasps_dir: Path = GRA
     body, local = hand_surface_points(hand, cfg.n_surface_points, cfg.seed)
     pts_kp = kinematics.Keypoints(local=jnp.asarray(local), normal=jnp.zeros_like(jnp.asarray(local)),
                                   body=jnp.asarray(body))
-    world = jax.jit(jax.vmap(lambda q: kinematics.keypoints_world(hand.mjx_model, pts_kp, q)))
+    model = hand.mjx_model      # built outside the trace (a cached property)
+    world = jax.jit(jax.vmap(lambda q: kinematics.keypoints_world(model, pts_kp, q)))
     near_sdf = jax.jit(jax.vmap(synth_lib.sdf, in_axes=(None, 0)))
     count = np.zeros(len(body))
     for name in sorted(set(g["object"])):
@@ -359,50 +528,82 @@ def make_priors(hand_names: list[str] | None = None, cfg: PriorConfig = PriorCon
 
 # ----------------------------------------------------------------------------- baseline
 
-def baseline_object(hand, obj_name: str, cfg: BaselineConfig, synth_fn, hg,
-                    backend: str = "auto") -> dict:
-    """All seeds of one (hand, object) in one batch. Returns per-seed success, diversity input."""
-    import jax
-    from . import sim
-    obj, og = object_geometry(obj_name, cfg.synth)
-    keys = jax.numpy.concatenate([
-        jax.random.split(jax.random.key(stable_seed("baseline", s, obj_name)), cfg.n_per_object)
-        for s in cfg.seeds])
-    t0 = time.time()
-    r = synth_fn(hand.mjx_model, hg, og, keys)
-    q = np.asarray(jax.block_until_ready(r.q))
-    t_synth = time.time() - t0
-    res = sim.evaluate(hand, obj, q, backend=backend)
-    n = cfg.n_per_object
-    return dict(success=[float(res.success[i * n:(i + 1) * n].mean()) for i in range(len(cfg.seeds))],
-                q_success=[q[i * n:(i + 1) * n][res.success[i * n:(i + 1) * n]].tolist()
-                           for i in range(len(cfg.seeds))],
-                penetration_mm=[float(1e3 * res.penetration[i * n:(i + 1) * n].mean())
-                                for i in range(len(cfg.seeds))],
-                synth_seconds=t_synth, n=len(q))
+def baseline_summary(z: dict, cfg: BaselineConfig) -> dict:
+    """Per-seed success, successful q (diversity input) and penetration of one judged object."""
+    n, q, ok = cfg.n_per_object, z["q"], z["success"]
+    sl = [slice(i * n, (i + 1) * n) for i in range(len(cfg.seeds))]
+    return dict(success=[float(ok[s].mean()) for s in sl],
+                q_success=[q[s][ok[s]].tolist() for s in sl],
+                penetration_mm=[float(1e3 * np.nanmean(z["penetration"][s])) for s in sl],
+                synth_seconds=float(z["synth_seconds"]), sim_seconds=float(z["sim_seconds"]),
+                n=int(len(q)))
 
 
 def run_baseline(hand_names=None, splits=TEST_SPLITS, cfg: BaselineConfig = BaselineConfig(),
                  backend: str = "auto", max_minutes: float | None = None,
-                 cache: Path = BASELINE_CACHE, objects_limit: int | None = None):
+                 cache: Path = BASELINE_CACHE, objects_limit: int | None = None,
+                 cand: Path = CANDIDATES_DIR / "baseline", objects_per_call: int = 8,
+                 nthread: int | None = None, phase: str = "all"):
+    """The synthesiser as a method: every seed's n_per_object grasps per test object, judged.
+
+    Candidates go to ``cand/<hand>/<split>/<obj>.npz`` (synthesised ``objects_per_call`` objects
+    per call, judged on a worker thread meanwhile), summaries to ``cache/<hand>/<split>/<obj>.json``.
+    """
     from tqdm import tqdm
+    import jax
     from . import hands as hands_lib
-    t_start = time.time()
+    if phase not in ("all", "synth", "judge"):
+        raise ValueError(f"phase={phase!r}; valid: 'all', 'synth', 'judge'")
+    deadline = None if max_minutes is None else time.time() + 60 * max_minutes
+
+    def keys_of(o):
+        keys = [jax.random.split(jax.random.key(stable_seed("baseline", s, o)), cfg.n_per_object)
+                for s in cfg.seeds]
+        return np.repeat(np.asarray(cfg.seeds, np.int64), cfg.n_per_object), jax.numpy.concatenate(keys)
+
     for hn in hand_names or seen_hands():
-        hand = hg = fn = None
+        names, paths, outs = [], [], []
         for split in splits:
-            objs = assets.split_objects(split)[:objects_limit]
-            todo = [o for o in objs if not (cache / hn / split / f"{o}.json").is_file()]
-            for o in tqdm(todo, desc=f"{hn} {split}", unit="obj"):
-                if max_minutes is not None and time.time() - t_start > 60 * max_minutes:
-                    print(f"time limit of {max_minutes} min reached; rerun to resume", flush=True)
-                    return
-                if hand is None:
-                    hand = hands_lib.load_hand(hn)
-                    hg = synth_lib.hand_geometry(hand, cfg.synth)
-                    fn = synth_lib.make_synth_fn(hand, cfg.synth)
-                r = baseline_object(hand, o, cfg, fn, hg, backend)
-                atomic_write(cache / hn / split / f"{o}.json", json.dumps(r).encode())
+            for o in assets.split_objects(split)[:objects_limit]:
+                if not (cache / hn / split / f"{o}.json").is_file():
+                    names.append(o)
+                    paths.append(Path(cand) / hn / split / f"{o}.npz")
+                    outs.append(cache / hn / split / f"{o}.json")
+        if not names:
+            continue
+        hand = hands_lib.load_hand(hn)
+        judge = _Judge(hand, backend, 0.0, nthread)
+        bar = tqdm(total=len(names), desc=f"{hn} baseline", unit="obj")
+
+        def collect():
+            for i, (o, z) in zip(pending, judge.results()):
+                atomic_write(outs[i], json.dumps(baseline_summary(z, cfg)).encode())
+                bar.update()
+                bar.set_postfix(obj=o.split("+")[-1], ok=f"{int(z['success'].sum())}/{len(z['q'])}")
+            pending.clear()
+
+        pending: list[int] = []
+
+        def submit(i):
+            if phase != "synth":
+                pending.append(i)
+                judge.submit(names[i], paths[i])
+            else:
+                bar.update()
+        for i, pth in enumerate(paths):
+            if pth.is_file():
+                submit(i)
+        finished = True
+        if phase != "judge":
+            hg = synth_lib.hand_geometry(hand, cfg.synth)
+            fn = synth_lib.make_synth_fn(hand, cfg.synth, over_objects=True)
+            finished = synth_objects(hand, names, keys_of, paths, cfg.synth, fn, hg,
+                                     objects_per_call, submit, deadline)
+        collect()
+        bar.close()
+        if not finished:
+            print("time limit reached; rerun to resume", flush=True)
+            return
 
 
 def baseline_table(cache: Path = BASELINE_CACHE, hand_names=None, splits=TEST_SPLITS) -> dict:
@@ -434,14 +635,14 @@ def write_report(path: Path = REPORT, grasps_dir: Path = GRASPS_DIR, cache: Path
              "Written by `python -m mango_jax.graspdata report` from the stored files.", ""]
     lines += ["## Training grasp set (cmap.train, seen hands)", "",
               "| hand | pairs | candidates | sim success before filtering | near-duplicates dropped "
-              "| kept | min kept per pair | diversity (rad) | synth GPU s | sim s |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| kept | min kept per pair | pairs with >= 80 kept | diversity (rad) | synth s | sim s |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     total = 0
     for hn in hands_:
         try:
             g = load_grasps(hn, grasps_dir)
         except FileNotFoundError:
-            lines.append(f"| {hn} | 0 | - | - | - | - | - | - | - | - |")
+            lines.append(f"| {hn} | 0 | - | - | - | - | - | - | - | - | - |")
             continue
         st = g["stats"]
         nc = sum(s["n_candidates"] for s in st)
@@ -449,9 +650,21 @@ def write_report(path: Path = REPORT, grasps_dir: Path = GRASPS_DIR, cache: Path
         total += len(g["q"])
         lines.append(f"| {hn} | {len(st)} | {nc} | {100 * ns / max(nc, 1):.1f}% | "
                      f"{sum(s['n_duplicates'] for s in st)} | {len(g['q'])} | "
-                     f"{min(s['n_kept'] for s in st)} | {joint_diversity(g['q']):.3f} | "
+                     f"{min(s['n_kept'] for s in st)} | {sum(s['n_kept'] >= 80 for s in st)} | "
+                     f"{joint_diversity(g['q']):.3f} | "
                      f"{sum(s['synth_seconds'] for s in st):.0f} | {sum(s['sim_seconds'] for s in st):.0f} |")
-    lines += ["", f"Total grasps kept: {total} (target >= 14,000, >= 80 per pair).", ""]
+    n_train = len(assets.split_objects(TRAIN_SPLIT))
+    lines += ["", f"Total grasps kept: {total} (target >= 14,000, >= 80 per pair; {len(hands_)} hands x "
+              f"{n_train} objects = {len(hands_) * n_train} pairs).", "",
+              "Per pair (kept / candidates):", ""]
+    for hn in hands_:
+        try:
+            st = load_grasps(hn, grasps_dir)["stats"]
+        except FileNotFoundError:
+            continue
+        lines.append(f"- {hn}: " + ", ".join(f"{s['object']} {s['n_kept']}/{s['n_candidates']}"
+                                            for s in sorted(st, key=lambda s: s["n_kept"])))
+    lines.append("")
     tab = baseline_table(cache)
     if tab:
         lines += ["## Optimisation baseline (Table I layout): simulation success (%), mean +- std over "
@@ -493,6 +706,11 @@ def write_report(path: Path = REPORT, grasps_dir: Path = GRASPS_DIR, cache: Path
 
 # ----------------------------------------------------------------------------- CLI
 
+def _synth_config(a) -> synth_lib.SynthConfig:
+    de = a.decay_every or max(1, a.n_iter // 100)
+    return synth_lib.SynthConfig(n_iter=a.n_iter, decay_every=de)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m mango_jax.graspdata", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -502,33 +720,60 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--out", default=str(GRASPS_DIR))
     d.add_argument("--n-candidates", type=int, default=DataConfig.n_candidates)
     d.add_argument("--n-iter", type=int, default=synth_lib.SynthConfig.n_iter)
+    d.add_argument("--decay-every", type=int, default=None,
+                   help="annealing steps per temperature decay (default: n_iter / 100, so the "
+                        "final temperature does not depend on n_iter)")
+    d.add_argument("--min-per-pair", type=int, default=DataConfig.min_per_pair)
+    d.add_argument("--max-rounds", type=int, default=DataConfig.max_rounds)
+    d.add_argument("--objects-per-call", type=int, default=DataConfig.objects_per_call)
+    d.add_argument("--prefilter-dist", type=float, default=DataConfig.prefilter_dist)
+    d.add_argument("--candidates", default=str(CANDIDATES_DIR), help="candidate files (resume state)")
+    d.add_argument("--phase", default="all", choices=["all", "synth", "judge"],
+                   help="synth: candidates only; judge: simulate and finalise existing candidates")
     d.add_argument("--backend", default="auto", choices=["auto", "mjx", "c"])
+    d.add_argument("--nthread", type=int, default=None, help="MuJoCo C threads (default: all cores)")
     d.add_argument("--max-minutes", type=float, default=None,
-                   help="start no new pair after this long (the next run resumes)")
+                   help="start no new accelerator call after this long (the next run resumes)")
     pr = sub.add_parser("priors", help="contact priors of the seen hands from their grasps")
     pr.add_argument("--hands", nargs="*", default=None)
     b = sub.add_parser("baseline", help="the synthesiser on the test splits (resumable)")
     b.add_argument("--hands", nargs="*", default=None)
     b.add_argument("--splits", nargs="*", default=list(TEST_SPLITS))
     b.add_argument("--n-iter", type=int, default=synth_lib.SynthConfig.n_iter)
+    b.add_argument("--decay-every", type=int, default=None,
+                   help="annealing steps per temperature decay (default: n_iter / 100, so the "
+                        "final temperature does not depend on n_iter)")
+    b.add_argument("--n-per-object", type=int, default=BaselineConfig.n_per_object)
+    b.add_argument("--objects-limit", type=int, default=None, help="first N objects per split")
+    b.add_argument("--objects-per-call", type=int, default=DataConfig.objects_per_call)
+    b.add_argument("--candidates", default=str(CANDIDATES_DIR / "baseline"))
+    b.add_argument("--cache", default=str(BASELINE_CACHE))
+    b.add_argument("--phase", default="all", choices=["all", "synth", "judge"])
     b.add_argument("--backend", default="auto", choices=["auto", "mjx", "c"])
+    b.add_argument("--nthread", type=int, default=None)
     b.add_argument("--max-minutes", type=float, default=None)
     sub.add_parser("report", help=f"write {REPORT.relative_to(REPO_ROOT)}")
     a = p.parse_args(argv)
     try:
         if a.cmd == "data":
-            sc = synth_lib.SynthConfig(n_iter=a.n_iter)
-            cfg = DataConfig(n_candidates=a.n_candidates, synth=sc)
+            sc = _synth_config(a)
+            cfg = DataConfig(n_candidates=a.n_candidates, min_per_pair=a.min_per_pair,
+                             max_rounds=a.max_rounds, objects_per_call=a.objects_per_call,
+                             prefilter_dist=a.prefilter_dist, synth=sc)
             print("config:", json.dumps(dataclasses.asdict(cfg)), flush=True)
-            make_data(a.hands, a.objects, cfg, Path(a.out), a.backend, a.max_minutes)
-            write_report(grasps_dir=Path(a.out))
+            make_data(a.hands, a.objects, cfg, Path(a.out), a.backend, a.max_minutes,
+                      Path(a.candidates), a.phase, a.nthread)
+            if Path(a.out).resolve() == GRASPS_DIR.resolve():
+                write_report(grasps_dir=Path(a.out))
         elif a.cmd == "priors":
             make_priors(a.hands)
         elif a.cmd == "baseline":
-            cfg = BaselineConfig(synth=synth_lib.SynthConfig(n_iter=a.n_iter))
+            cfg = BaselineConfig(n_per_object=a.n_per_object, synth=_synth_config(a))
             print("config:", json.dumps(dataclasses.asdict(cfg)), flush=True)
-            run_baseline(a.hands, tuple(a.splits), cfg, a.backend, a.max_minutes)
-            write_report()
+            run_baseline(a.hands, tuple(a.splits), cfg, a.backend, a.max_minutes, Path(a.cache),
+                         a.objects_limit, Path(a.candidates), a.objects_per_call, a.nthread, a.phase)
+            if Path(a.cache).resolve() == BASELINE_CACHE.resolve():
+                write_report()
         else:
             print(write_report())
     except (ValueError, KeyError, FileNotFoundError) as e:

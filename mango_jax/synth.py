@@ -137,7 +137,7 @@ def object_geometry(points: np.ndarray, hulls, cfg: SynthConfig = SynthConfig(),
     lo = 0.5 * (lo + hi) - 0.5 * voxel * (r - 1)   # centre the cube on the object's box
     ax = lo[None] + voxel * np.arange(r)[:, None]
     nodes = np.stack(np.meshgrid(ax[:, 0], ax[:, 1], ax[:, 2], indexing="ij"), -1).reshape(-1, 3)
-    d, _ = cKDTree(points).query(nodes, k=1)
+    d, _ = cKDTree(points).query(nodes, k=1, workers=-1)
     inside = np.zeros(len(nodes), bool)
     for n, off in planes:
         inside |= np.all(nodes @ n.T <= off[None], axis=1)
@@ -436,12 +436,14 @@ class SynthResult:
     accept_rate: jax.Array
 
 
-def make_synth_fn(hand, cfg: SynthConfig = SynthConfig()):
+def make_synth_fn(hand, cfg: SynthConfig = SynthConfig(), over_objects: bool = False):
     """Build ``synth(model, hg, og, keys [B]) -> SynthResult`` (jitted) for one hand.
 
     ``model`` is ``hand.mjx_model`` and ``hg = hand_geometry(hand, cfg)``; ``og`` is one
     ObjectGeometry (every grasp on the same object) and each grasp gets its own key. The hand's
     topology and cfg are static; one compile per (hand, batch size) serves every object.
+    With ``over_objects=True``, ``og`` is a stack of O objects (:func:`stack_objects`), keys are
+    [O, B] and every result field gains a leading O axis: one call fills a large accelerator.
     """
     mimic = tuple(hand.mimic)
     kp = kinematics.Keypoints(local=jnp.asarray(hand.keypoints.local, jnp.float32),
@@ -488,7 +490,10 @@ def make_synth_fn(hand, cfg: SynthConfig = SynthConfig()):
         return SynthResult(q=q, contacts=hg.candidates[c], energy=e, terms=terms,
                            accept_rate=(acc - 1) / cfg.n_iter)
 
-    return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0)))
+    fn = jax.vmap(one, in_axes=(None, None, None, 0))
+    if over_objects:
+        fn = jax.vmap(fn, in_axes=(None, None, 0, 0))
+    return jax.jit(fn)
 
 
 def synthesize(hand, og: ObjectGeometry, key: jax.Array, n: int,

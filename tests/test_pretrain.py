@@ -172,7 +172,11 @@ def test_sampler_matches_mjx_keypoints_and_palm_frame():
     # The wrist pose varies between pairs, and configurations 1 and 2 differ.
     assert np.std(np.asarray(batch.palm1.pos), axis=0).min() > 0.05
     assert float(jnp.abs(batch.p1 - batch.p2).max()) > 0.05
-    np.testing.assert_array_equal(batch.weights, np.ones(k))   # no contact prior yet
+    # L_kin weights come from the hand's contact prior (graspdata stage) when it exists.
+    prior = hands.contact_prior(hand)
+    np.testing.assert_allclose(batch.weights, R.contact_weights(prior, k), rtol=1e-6)
+    if prior is not None:
+        assert abs(float(np.mean(batch.weights)) - 1) < 1e-5 and np.ptp(batch.weights) > 0.5
     # DRO-style pairs: q2's wrist orientation is within pair_max_angle of q1's.
     cfg = P.apply_overrides(TINY, ["pair_max_angle=0.5"])
     b2 = P.make_sampler(hand, cfg)(key)

@@ -1,0 +1,108 @@
+"""graspdata stage: the resumable synth -> judge -> keep pipeline, its guards, and the committed set."""
+import dataclasses
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from mango_jax import assets, graspdata, hands, sim, synth
+
+TINY = synth.SynthConfig(n_iter=6, decay_every=1, grid_res=32, n_sdf_samples=4000, n_object_points=256)
+OBJS = ["contactdb+cube_small", "ycb+banana"]
+
+
+def test_training_inputs_refuse_test_objects_and_unseen_hands():
+    splits = assets.load_splits()
+    with pytest.raises(ValueError, match="unseen"):
+        graspdata.make_data([splits["hands"]["unseen"][0]], OBJS[:1])
+    with pytest.raises(ValueError, match="test split"):
+        graspdata.make_data(["barrett"], [assets.split_objects("cmap.test")[0]])
+    with pytest.raises(ValueError, match="phase"):
+        graspdata.make_data(["barrett"], OBJS[:1], phase="both")
+
+
+def test_near_duplicates_are_dropped_and_distinct_grasps_kept():
+    cfg = graspdata.DataConfig()
+    q = np.zeros((4, 10))
+    q[1, :3] = 0.002                      # 2 mm away: duplicate of 0
+    q[2, 6] = 0.5                         # one joint 0.5 rad away: distinct
+    q[3, 3] = 0.5                         # wrist rotated 0.5 rad: distinct
+    np.testing.assert_array_equal(graspdata.near_duplicate_keep(q, cfg), [0, 2, 3])
+
+
+def test_pipeline_synth_then_judge_resumes_and_keeps_only_successes(tmp_path):
+    cfg = graspdata.DataConfig(n_candidates=3, max_rounds=1, objects_per_call=2, synth=TINY)
+    out, cand = tmp_path / "out", tmp_path / "cand"
+    graspdata.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="synth", nthread=1)
+    files = [graspdata.candidate_path(cand, "barrett", o, 0) for o in OBJS]
+    assert all(f.is_file() for f in files) and not out.exists()
+    mtimes = [f.stat().st_mtime_ns for f in files]
+    graspdata.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="synth", nthread=1)
+    assert [f.stat().st_mtime_ns for f in files] == mtimes      # resumed: nothing redone
+    graspdata.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="judge", nthread=1)
+    hand = hands.load_hand("barrett")
+    for o, f in zip(OBJS, files):
+        z = np.load(f)
+        assert z["q"].shape == (3, hand.nq) and z["simulated"].all()
+        p = np.load(graspdata.pair_path(out, "barrett", o))
+        st = json.loads(str(p["stats"]))
+        assert st["n_candidates"] == 3 and st["n_success"] == int(z["success"].sum())
+        assert list(p["joint_names"]) == list(hand.joint_names)
+        assert p["success"].all() and len(p["q"]) == st["n_kept"] <= st["n_success"]
+        # the stored grasps are exactly the successful candidates
+        ok = z["q"][z["success"]]
+        for q in p["q"]:
+            assert np.any(np.all(np.isclose(ok, q), axis=1))
+
+
+def test_batched_over_objects_matches_one_object_calls():
+    hand = hands.load_hand("barrett")
+    hg = synth.hand_geometry(hand, TINY)
+    ogs = [graspdata.object_geometry(o, TINY)[1] for o in OBJS]
+    keys = jax.numpy.stack([jax.random.split(jax.random.key(i), 2) for i in range(2)])
+    many = synth.make_synth_fn(hand, TINY, over_objects=True)(hand.mjx_model, hg, synth.stack_objects(ogs), keys)
+    one = synth.make_synth_fn(hand, TINY)
+    for i, og in enumerate(ogs):
+        r = one(hand.mjx_model, hg, og, keys[i])
+        np.testing.assert_allclose(np.asarray(many.q[i]), np.asarray(r.q), atol=1e-4)
+        np.testing.assert_allclose(np.asarray(many.energy[i]), np.asarray(r.energy), rtol=1e-3, atol=1e-6)
+
+
+def _committed_pairs():
+    return sorted(graspdata.GRASPS_DIR.glob("*/*.npz")) if graspdata.GRASPS_DIR.is_dir() else []
+
+
+@pytest.mark.skipif(not _committed_pairs(), reason="no committed training grasps")
+def test_committed_grasp_set_is_consistent_and_resimulates():
+    train = set(assets.split_objects("cmap.train"))
+    seen = set(graspdata.seen_hands())
+    checked = set()
+    for f in _committed_pairs():
+        z = np.load(f)
+        hand_name, obj = str(z["hand"]), str(z["object"])
+        assert hand_name in seen and obj in train and f.stem == obj
+        hand = hands.load_hand(hand_name)
+        assert list(z["joint_names"]) == list(hand.joint_names)
+        assert z["q"].shape[1] == hand.nq and z["success"].all()
+        hands.check_q(hand, z["q"])
+        if hand_name not in checked:      # one pair per hand: its first grasps hold again
+            checked.add(hand_name)
+            r = sim.evaluate(hand, obj, z["q"][:4], backend="c", nthread=2)
+            assert r.success.sum() >= 3, (f, r.summary())
+
+
+@pytest.mark.parametrize("name", graspdata.seen_hands())
+def test_committed_contact_prior(name):
+    from mango_jax import robot_encoder
+    hand = hands.load_hand(name)
+    c = hands.contact_prior(hand)
+    if c is None:
+        pytest.skip(f"{name} has no contact prior yet")
+    k = len(hand.keypoints.body)
+    assert c.shape == (k,) and np.all((c >= 0) & (c <= 1)) and np.isclose(c.max(), 1.0)
+    w = robot_encoder.contact_weights(c, k)
+    assert np.isclose(w.mean(), 1.0, atol=1e-5) and w.min() > 0
+    # Synthesised grasps touch with the finger links: their keypoints score above the root body's.
+    root = np.asarray(hand.keypoints.body) == 1          # body 1: the hand's root link
+    assert root.any() and c[~root].mean() > c[root].mean()
