@@ -1,0 +1,78 @@
+"""Probe the simulation test's closing directions on synthesised grasps of one hand.
+
+Synthesises N grasps (CPU is fine: 16 grasps x 3000 steps take a few minutes), judges them with the
+C path as the protocol does, then again with the closing directions of some joints flipped or held
+(direction 0: start and target at q). A large gain from flipping says the geometric closing rule
+picks the wrong side for that hand's grasps.
+
+    python experiments/closing_probe.py --hand shadowhand --object contactdb+alarm_clock --n 16 \
+        --save experiments/results/closing_probe_shadowhand.npz
+    python experiments/closing_probe.py --hand shadowhand --grasps experiments/results/closing_probe_shadowhand.npz
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from mango_jax import graspdata, hands, sim, synth
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--hand", default="shadowhand")
+    p.add_argument("--object", default="contactdb+alarm_clock")
+    p.add_argument("--n", type=int, default=16)
+    p.add_argument("--seed", type=int, default=3)
+    p.add_argument("--grasps", default=None, help="npz with q (and object) instead of synthesising")
+    p.add_argument("--save", default=None)
+    a = p.parse_args()
+    hand = hands.load_hand(a.hand)
+    if a.grasps:
+        z = np.load(a.grasps)
+        q, obj_name = z["q"].astype(np.float64), str(z["object"]) if "object" in z else a.object
+    else:
+        import jax
+        obj_name = a.object
+        _, og = graspdata.object_geometry(obj_name, synth.SynthConfig())
+        q = np.asarray(synth.synthesize(hand, og, jax.random.key(a.seed), a.n).q, np.float64)
+        if a.save:
+            np.savez(a.save, q=q.astype(np.float32), object=np.asarray(obj_name), hand=np.asarray(a.hand))
+    scene = sim.make_scene(hand, obj_name)
+    d0 = sim._closing_directions_np(scene, q)
+    # Joints whose subtree holds several leaf links (wrist/palm-level joints) versus finger joints.
+    m = scene.mj_model
+    has_child = np.zeros(m.nbody, bool)
+    has_child[m.body_parentid[1:]] = True
+    leaf = ~has_child
+    leaf[[0, scene.obj_body]] = False
+    palm_level = (scene.subtree & leaf[None]).sum(1) >= 2
+
+    def run(d):
+        qpos0, ctrl = sim.initial_state(scene, q, d)
+        qpen = qpos0.copy()
+        qpen[:, :q.shape[1]] = q
+        r = sim._result(sim._run_c(scene, qpos0, ctrl, qpen, None), d, scene.cfg, "c")
+        return dict(success=int(r.success.sum()), n=len(q),
+                    displacement_mm=np.round(1e3 * np.minimum(r.displacement, 9.0)).astype(int).tolist())
+
+    cases = {"protocol rule": d0, "all flipped": -d0, "all held (0)": 0 * d0}
+    if palm_level.any():
+        d = d0.copy()
+        d[:, palm_level] *= -1
+        cases["palm-level joints flipped"] = d
+        d = d0.copy()
+        d[:, palm_level] = 0
+        cases["palm-level joints held"] = d
+        d = d0.copy()
+        d[:, ~palm_level] *= -1
+        cases["finger joints flipped"] = d
+    print(json.dumps(dict(hand=a.hand, object=obj_name, palm_level_joints=[
+        n for n, f in zip(hand.joint_names[6:], palm_level) if f])))
+    for name, d in cases.items():
+        print(json.dumps(dict(case=name, **run(d))), flush=True)
+
+
+if __name__ == "__main__":
+    main()
