@@ -10,7 +10,8 @@ hand's contact candidates) is, after Wang et al. 2023 (DexGraspNet) and Liu et a
   there: zero when the unit contact forces along the normals balance in force and torque.
 * ``E_dis``: sum of |signed distance| of the contact keypoints to the object surface (metres).
 * ``E_pen``: object surface points inside the hand's collision primitives (the geometry the
-  simulator collides with) plus hand keypoints inside the object, summed depths (metres).
+  simulator collides with) plus hand keypoints inside the object, summed depths (metres); with
+  ``n_primitive_points > 0`` also points on every primitive's surface inside the object.
 * ``E_spen``: self-penetration, keypoints of non-adjacent links closer than a margin.
 * ``E_joints``: joint-limit violation (radians).
 
@@ -76,6 +77,9 @@ class SynthConfig:
     grid_margin: float = 0.03
     n_sdf_samples: int = 30000        # surface samples the grid is built from
     n_object_points: int = 1024       # surface points tested against the hand primitives
+    # Points on each hand collision primitive tested against the object SDF (0 = off): catches
+    # primitives that sink between object points and keypoints (sparse on small links).
+    n_primitive_points: int = 0
 
 
 # ----------------------------------------------------------------------------- object side
@@ -197,7 +201,8 @@ class HandGeometry:
 
     candidates [C] int32 keypoint indices allowed as contacts; geom_body [Gh] int32,
     geom_type [Gh] int32, geom_size [Gh,3], geom_pos [Gh,3], geom_mat [Gh,3,3] collision
-    primitives in body frames; spen_thr [K,K] per-pair self-penetration margin (0 = ignored);
+    primitives in body frames; prim_points [Gh,S,3] points on each primitive's surface in its
+    body frame (S = n_primitive_points, may be 0); spen_thr [K,K] per-pair self-penetration margin (0 = ignored);
     palm_point [3], approach [3] (unit) in the root body frame; q_open [Q], q_mid [Q];
     q_lower [Q], q_upper [Q] joint limits (wrist entries unbounded).
     """
@@ -207,6 +212,7 @@ class HandGeometry:
     geom_size: jax.Array
     geom_pos: jax.Array
     geom_mat: jax.Array
+    prim_points: jax.Array
     spen_thr: jax.Array
     palm_point: jax.Array
     approach: jax.Array
@@ -296,9 +302,33 @@ def hand_geometry(hand, cfg: SynthConfig = SynthConfig()) -> HandGeometry:
     f32 = lambda a: jnp.asarray(a, jnp.float32)
     return HandGeometry(candidates=jnp.asarray(cand, jnp.int32), geom_body=jnp.asarray(model.geom_bodyid[g], jnp.int32),
                         geom_type=jnp.asarray(types, jnp.int32), geom_size=f32(model.geom_size[g]),
-                        geom_pos=f32(model.geom_pos[g]), geom_mat=f32(mats), spen_thr=f32(thr),
+                        geom_pos=f32(model.geom_pos[g]), geom_mat=f32(mats),
+                        prim_points=f32(_primitive_points(types, model.geom_size[g], model.geom_pos[g],
+                                                          mats, cfg.n_primitive_points)),
+                        spen_thr=f32(thr),
                         palm_point=f32(palm_point), approach=f32(approach), q_open=f32(q_open),
                         q_mid=f32(q_mid), q_lower=f32(hand.q_lower), q_upper=f32(hand.q_upper))
+
+
+def _primitive_points(types, sizes, pos, mats, n: int) -> np.ndarray:
+    """n area-uniform surface points per primitive (MuJoCo size convention), in the body frame."""
+    import trimesh
+    out = np.zeros((len(types), n, 3))
+    for i, (t, sz) in enumerate(zip(types, sizes)):
+        if n == 0:
+            break
+        if t == _SPHERE:
+            m = trimesh.creation.icosphere(subdivisions=3, radius=sz[0])
+        elif t == _CAPSULE:
+            m = trimesh.creation.capsule(height=2 * sz[1], radius=sz[0])
+        elif t == _CYLINDER:
+            m = trimesh.creation.cylinder(radius=sz[0], height=2 * sz[1])
+        else:
+            m = trimesh.creation.box(extents=2 * np.asarray(sz))
+        m.apply_translation(-m.bounds.mean(0))   # trimesh's capsule starts at z = 0; MuJoCo's is centred
+        local, _ = trimesh.sample.sample_surface(m, n, seed=i)
+        out[i] = pos[i] + local @ mats[i].T
+    return out
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -348,6 +378,11 @@ def energy_terms(model, kp: kinematics.Keypoints, hg: HandGeometry, og: ObjectGe
     pen_obj = jnp.sum(jax.nn.relu(-d_geom))
     d_kp = sdf(og, pts)
     pen_kp = jnp.sum(jax.nn.relu(-d_kp))
+    if hg.prim_points.shape[1]:   # static: primitive surface points inside the object
+        pw = xpos[hg.geom_body][:, None] + jnp.einsum("gij,gsj->gsi", xmat[hg.geom_body], hg.prim_points)
+        d_prim = sdf(og, pw)
+        pen_kp = pen_kp + jnp.sum(jax.nn.relu(-d_prim))
+        d_kp = jnp.concatenate([d_kp, d_prim.ravel()])
     diff = pts[:, None] - pts[None]
     dpp = jnp.sqrt(jnp.sum(diff * diff, -1) + 1e-12)
     e_spen = 0.5 * jnp.sum(jax.nn.relu(hg.spen_thr - dpp))

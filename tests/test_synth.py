@@ -123,3 +123,15 @@ def test_tiny_run_gives_a_simulated_success():
 def dataclasses_replace(cfg, **kw):
     import dataclasses
     return dataclasses.replace(cfg, **kw)
+
+
+def test_primitive_points_lie_on_the_collision_primitives():
+    hand = hands.load_hand("shadowhand")
+    cfg = dataclasses_replace(CFG, n_primitive_points=16)
+    hg = synth.hand_geometry(hand, cfg)
+    assert hg.prim_points.shape == (len(hg.geom_type), 16, 3)
+    # In each primitive's own frame the points are on its surface (signed distance ~ 0).
+    local = jnp.einsum("gji,gsj->gsi", hg.geom_mat, hg.prim_points - hg.geom_pos[:, None])
+    d = jax.vmap(synth._primitive_sdf)(hg.geom_type, hg.geom_size, local)
+    assert float(jnp.abs(d).max()) < 5e-4    # tessellation of curved primitives (0.13 mm measured)
+    assert synth.hand_geometry(hand, CFG).prim_points.shape[1] == 0
