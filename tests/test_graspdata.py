@@ -106,3 +106,22 @@ def test_committed_contact_prior(name):
     # Synthesised grasps touch with the finger links: their keypoints score above the root body's.
     root = np.asarray(hand.keypoints.body) == 1          # body 1: the hand's root link
     assert root.any() and c[~root].mean() > c[root].mean()
+
+
+def test_judge_prefilter_skips_far_candidates(tmp_path):
+    src = graspdata.candidate_path(graspdata.CANDIDATES_DIR, "barrett", "contactdb+alarm_clock", 0)
+    if not src.is_file():
+        pytest.skip("no committed barrett candidates")
+    z = np.load(src)
+    keep = ("q", "e_max_contact_dist", "energy")
+    f = tmp_path / "c.npz"
+    np.savez(f, **{k: z[k][:8] for k in keep})
+    thr = float(np.median(z["e_max_contact_dist"][:8]))
+    out = graspdata.judge_file(f, sim.make_scene("barrett", "contactdb+alarm_clock"), "c", thr, nthread=1)
+    run = z["e_max_contact_dist"][:8] <= thr
+    np.testing.assert_array_equal(out["simulated"], run)
+    assert not out["success"][~run].any() and np.all(np.isinf(out["displacement"][~run]))
+    # the simulated ones get the labels the full judgement gave them
+    np.testing.assert_array_equal(out["success"][run], z["success"][:8][run])
+    again = graspdata.judge_file(f, None, "c")          # already judged: read back, not re-run
+    np.testing.assert_array_equal(again["success"], out["success"])
