@@ -40,7 +40,7 @@ def main():
         if a.save:
             np.savez(a.save, q=q.astype(np.float32), object=np.asarray(obj_name), hand=np.asarray(a.hand))
     scene = sim.make_scene(hand, obj_name)
-    d0 = sim._closing_directions_np(scene, q)
+    d0 = sim.closing_directions(scene, None, q)
     # Joints whose subtree holds several leaf links (wrist/palm-level joints) versus finger joints.
     m = scene.mj_model
     has_child = np.zeros(m.nbody, bool)
@@ -50,10 +50,7 @@ def main():
     palm_level = (scene.subtree & leaf[None]).sum(1) >= 2
 
     def run(d):
-        qpos0, ctrl = sim.initial_state(scene, q, d)
-        qpen = qpos0.copy()
-        qpen[:, :q.shape[1]] = q
-        r = sim._result(sim._run_c(scene, qpos0, ctrl, qpen, None), d, scene.cfg, "c")
+        r = sim.evaluate(scene, None, q, backend="c", directions=d)
         return dict(success=int(r.success.sum()), n=len(q),
                     displacement_mm=np.round(1e3 * np.minimum(r.displacement, 9.0)).astype(int).tolist())
 

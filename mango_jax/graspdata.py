@@ -355,8 +355,9 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
                 if hg is None:
                     hg = synth_lib.hand_geometry(hand, cfg.synth)
                     fn = synth_lib.make_synth_fn(hand, cfg.synth, over_objects=True)
-                keys_of = lambda o, r=rnd: (lambda sd: (sd, jax.random.split(jax.random.key(sd),
-                                            cfg.n_candidates)))(stable_seed(cfg.seed, hn, o, r))
+                def keys_of(o, r=rnd):
+                    sd = stable_seed(cfg.seed, hn, o, r)
+                    return sd, jax.random.split(jax.random.key(sd), cfg.n_candidates)
                 on_written = ((lambda i: judge.submit(need[i], paths[i])) if phase == "all"
                               else (lambda i: bar.update()))
                 for i, pth in enumerate(paths):   # already synthesised: judge now

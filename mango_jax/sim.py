@@ -514,13 +514,15 @@ def _result(raw: dict, dirs, cfg: SimConfig, backend: str) -> SimResult:
 
 
 def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str = "auto",
-             nthread: int | None = None) -> SimResult:
+             nthread: int | None = None, directions: np.ndarray | None = None) -> SimResult:
     """Run the simulation test on a batch of grasps.
 
     hand: Hand, hand name, or a Scene (then obj and cfg are taken from it; pass obj=None).
     q [B, Q] grasps (host or device array). key: PRNG key, accepted for API symmetry; the test
     is deterministic (no randomness), so equal inputs give equal labels.
     backend: 'mjx', 'c' or 'auto' (see default_backend). nthread: C threads (default all cores).
+    directions [B, J]: closing direction per joint in {-1, 0, +1} instead of the protocol's
+    geometric rule (diagnostics only; 0 holds the joint at q).
     """
     del key  # the protocol has no random element
     scene = hand if isinstance(hand, Scene) else make_scene(hand, obj, cfg)
@@ -529,7 +531,13 @@ def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str 
         backend = default_backend()
     if backend not in ("mjx", "c"):
         raise ValueError(f"backend={backend!r}; valid: 'auto', 'mjx', 'c'")
-    dirs = _closing_directions_np(scene, q)
+    if directions is None:
+        dirs = _closing_directions_np(scene, q)
+    else:
+        dirs = np.asarray(directions, np.float32)
+        if dirs.shape != (len(q), scene.hand.n_joints):
+            raise ValueError(f"directions must have shape [B, J] = {(len(q), scene.hand.n_joints)}, "
+                             f"got {dirs.shape}")
     qpos0, ctrl = initial_state(scene, q, dirs)
     qpen = qpos0.copy()
     qpen[:, :q.shape[1]] = q
@@ -543,7 +551,13 @@ def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str 
 def rollout_trajectory(scene: Scene, q: np.ndarray) -> np.ndarray:
     """qpos per step [T, nq] of one grasp q [Q] on the C path (for rendering)."""
     q = _check_inputs(scene, np.asarray(q)[None])
-    dirs = _closing_directions_np(scene, q)
+    if directions is None:
+        dirs = _closing_directions_np(scene, q)
+    else:
+        dirs = np.asarray(directions, np.float32)
+        if dirs.shape != (len(q), scene.hand.n_joints):
+            raise ValueError(f"directions must have shape [B, J] = {(len(q), scene.hand.n_joints)}, "
+                             f"got {dirs.shape}")
     qpos0, ctrl = initial_state(scene, q, dirs)
     qpen = qpos0.copy()
     qpen[:, :q.shape[1]] = q

@@ -314,9 +314,9 @@ def _primitive_points(types, sizes, pos, mats, n: int) -> np.ndarray:
     """n area-uniform surface points per primitive (MuJoCo size convention), in the body frame."""
     import trimesh
     out = np.zeros((len(types), n, 3))
+    if n == 0:
+        return out
     for i, (t, sz) in enumerate(zip(types, sizes)):
-        if n == 0:
-            break
         if t == _SPHERE:
             m = trimesh.creation.icosphere(subdivisions=3, radius=sz[0])
         elif t == _CAPSULE:

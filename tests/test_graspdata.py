@@ -110,8 +110,7 @@ def test_committed_contact_prior(name):
 
 def test_judge_prefilter_skips_far_candidates(tmp_path):
     src = graspdata.candidate_path(graspdata.CANDIDATES_DIR, "barrett", "contactdb+alarm_clock", 0)
-    if not src.is_file():
-        pytest.skip("no committed barrett candidates")
+    assert src.is_file(), f"committed candidates missing: {src}"
     z = np.load(src)
     keep = ("q", "e_max_contact_dist", "energy")
     f = tmp_path / "c.npz"

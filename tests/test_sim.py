@@ -103,6 +103,17 @@ def test_closing_directions(scene, q_hold):
     assert np.all(d * (target[:, 6:] - q_hold[:, 6:]) >= -1e-6)
 
 
+def test_directions_override(scene, q_hold):
+    d = sim.closing_directions(scene, None, q_hold)
+    a = sim.evaluate(scene, None, q_hold, backend="c", nthread=1)
+    b = sim.evaluate(scene, None, q_hold, backend="c", nthread=1, directions=d)
+    np.testing.assert_array_equal(a.displacement, b.displacement)
+    c = sim.evaluate(scene, None, q_hold, backend="c", nthread=1, directions=-d)
+    assert not np.array_equal(a.displacement, c.displacement)
+    with pytest.raises(ValueError, match="directions"):
+        sim.evaluate(scene, None, q_hold, backend="c", directions=d[:, :-1])
+
+
 def test_bad_inputs(scene, q_hold):
     with pytest.raises(ValueError, match="shape"):
         sim.evaluate(scene, None, q_hold[:, :-1], backend="c")
