@@ -513,6 +513,17 @@ def _result(raw: dict, dirs, cfg: SimConfig, backend: str) -> SimResult:
                      directions=np.asarray(dirs, np.int8), backend=backend)
 
 
+def _directions(scene: Scene, q: np.ndarray, directions) -> np.ndarray:
+    """The protocol's closing directions [B, J], or a checked override."""
+    if directions is None:
+        return _closing_directions_np(scene, q)
+    dirs = np.asarray(directions, np.float32)
+    if dirs.shape != (len(q), scene.hand.n_joints):
+        raise ValueError(f"directions must have shape [B, J] = {(len(q), scene.hand.n_joints)}, "
+                         f"got {dirs.shape}")
+    return dirs
+
+
 def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str = "auto",
              nthread: int | None = None, directions: np.ndarray | None = None) -> SimResult:
     """Run the simulation test on a batch of grasps.
@@ -531,13 +542,7 @@ def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str 
         backend = default_backend()
     if backend not in ("mjx", "c"):
         raise ValueError(f"backend={backend!r}; valid: 'auto', 'mjx', 'c'")
-    if directions is None:
-        dirs = _closing_directions_np(scene, q)
-    else:
-        dirs = np.asarray(directions, np.float32)
-        if dirs.shape != (len(q), scene.hand.n_joints):
-            raise ValueError(f"directions must have shape [B, J] = {(len(q), scene.hand.n_joints)}, "
-                             f"got {dirs.shape}")
+    dirs = _directions(scene, q, directions)
     qpos0, ctrl = initial_state(scene, q, dirs)
     qpen = qpos0.copy()
     qpen[:, :q.shape[1]] = q
@@ -551,13 +556,7 @@ def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str 
 def rollout_trajectory(scene: Scene, q: np.ndarray) -> np.ndarray:
     """qpos per step [T, nq] of one grasp q [Q] on the C path (for rendering)."""
     q = _check_inputs(scene, np.asarray(q)[None])
-    if directions is None:
-        dirs = _closing_directions_np(scene, q)
-    else:
-        dirs = np.asarray(directions, np.float32)
-        if dirs.shape != (len(q), scene.hand.n_joints):
-            raise ValueError(f"directions must have shape [B, J] = {(len(q), scene.hand.n_joints)}, "
-                             f"got {dirs.shape}")
+    dirs = _closing_directions_np(scene, q)
     qpos0, ctrl = initial_state(scene, q, dirs)
     qpen = qpos0.copy()
     qpen[:, :q.shape[1]] = q

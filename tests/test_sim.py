@@ -114,6 +114,13 @@ def test_directions_override(scene, q_hold):
         sim.evaluate(scene, None, q_hold, backend="c", directions=d[:, :-1])
 
 
+def test_rollout_trajectory_for_rendering(scene, q_hold):
+    traj = sim.rollout_trajectory(scene, q_hold[0])
+    assert traj.shape == (scene.cfg.total_steps, scene.nq) and np.isfinite(traj).all()
+    # the wrist is held by its servos at the grasp pose
+    np.testing.assert_allclose(traj[-1, :3], q_hold[0, :3], atol=5e-3)
+
+
 def test_bad_inputs(scene, q_hold):
     with pytest.raises(ValueError, match="shape"):
         sim.evaluate(scene, None, q_hold[:, :-1], backend="c")
