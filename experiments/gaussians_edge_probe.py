@@ -5,7 +5,7 @@ tests/test_gaussians.py; prints one JSON line per variant: share of primitives w
 half-side from an edge (the band is 36% of the face area), and the median largest scale there and
 mid-face.
 
-    python experiments/gaussians_edge_probe.py 'base={}' 'fewinit={"densify.init_points": 64}'
+    python experiments/gaussians_edge_probe.py 'base={}' 'plain={"select.suppress": 0}'
 """
 import json
 import sys

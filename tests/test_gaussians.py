@@ -146,8 +146,6 @@ def test_cube_primitives_on_faces_and_aligned(cube_fit):
     assert np.percentile(ang, 95) < 5.0, f"95th percentile normal error {np.percentile(ang, 95):.1f} deg"
 
 
-@pytest.mark.xfail(strict=True, reason="at the CPU test budget the o*A selection keeps the large "
-                   "mid-face plates; edge densification is not reproduced (see experiments/results/gaussians.md)")
 def test_cube_denser_along_edges(cube_fit):
     _, p = cube_fit
     x = _cube_coords(p)

@@ -30,11 +30,23 @@ class LossConfig:
 
 @dataclass(frozen=True)
 class DensifyConfig:
-    """Stage 1: geometry-driven densification (3DGS adaptive density control, fixed capacity)."""
+    """Stage 1: geometry-driven densification (3DGS adaptive density control, fixed capacity).
+
+    init_flat: the initial Gaussians are tangent discs (normal axis = the sample's normal, scaled by
+    init_flat) rather than 3DGS's isotropic balls. Why: a split draws its children from the parent's
+    Gaussian, so isotropic parents put children millimetres off the surface (on a 6 cm cube, 429 of
+    512 were > 0.9 mm off a face after the first split round; 228 with discs). 0.1 is a measured choice
+    (experiments/results/gaussians.md: 0.2-0.3 keep plates thicker but lose the edge concentration).
+    grad_threshold: 2e-4 is the 3DGS value for ~1000 px images. At 32-64 px every Gaussian's
+    gradient is above it, so the first round splits all of them and fills the capacity uniformly;
+    cpu_config() uses 3e-3, which on a cube splits edge Gaussians (median 4.7e-3) before mid-face
+    ones (2.0e-3). The full-resolution default keeps 2e-4 (not measured at 256 px).
+    """
     iters: int = 1500
     capacity: int = 4096       # fixed number of slots; inactive slots are masked
     init_points: int = 512     # initial Gaussians, area-uniform samples of the mesh
     init_opacity: float = 0.5
+    init_flat: float = 0.1     # normal-axis / in-plane initial scale (1 = isotropic, as in 3DGS)
     densify_from: int = 100
     densify_until: int = 1200
     densify_every: int = 100
@@ -53,9 +65,18 @@ class DensifyConfig:
 
 @dataclass(frozen=True)
 class SelectConfig:
-    """Stage 2: fixed-budget selection, score = o * A * (1 + beta * H)."""
+    """Stage 2: fixed-budget selection, score = o * A * (1 + beta * H).
+
+    suppress: candidates are taken in score order, but one whose centre lies within ``suppress``
+    sigma of an already kept primitive is skipped (refilled later at suppress/2, /4, 0). Why: the
+    paper relies on L_opa to make overlapping flat-region splats transparent before selection; at
+    our short budgets it does not (mid-face opacity median 0.68 on a cube), so plain top-G by o * A
+    keeps the large overlapping mid-face plates and drops the small edge ones (edge share 0.23 ->
+    0.02-0.04). 0 gives the paper's plain top-G.
+    """
     budget: int = 256          # G (paper)
     beta: float = 0.2          # curvature boost cap (paper)
+    suppress: float = 2.0      # skip candidates within this many sigma of a kept one (0 = plain top-G)
 
 
 @dataclass(frozen=True)
@@ -102,8 +123,9 @@ def cpu_config() -> FitConfig:
         "render.views_per_step": 1,
         "densify.iters": 300, "densify.capacity": 1024, "densify.init_points": 384,
         "densify.densify_from": 40, "densify.densify_until": 240, "densify.densify_every": 25,
-        "densify.opa_warmup": 100,
+        "densify.opa_warmup": 100, "densify.grad_threshold": 3e-3,
         "refine.iters": 120, "refine.n_samples": 4096, "refine.lr_means": 2e-3,
+        "refine.lr_quats": 2e-2,  # 5e-3 leaves edge plates tilted ~23 deg after 120 steps
     })
 
 

@@ -3,7 +3,7 @@
   1. ``densify_stage`` (jit): normal-RGB supervision, depth-gradient-weighted L1 + D-SSIM, 3DGS
      clone/split from accumulated image-space gradients, opacity pruning, opacity sparsity after a
      warm-up. Fixed capacity N with an ``active`` mask, one ``lax.scan``.
-  2. ``select_budget`` (host): top-G by o * A * (1 + beta * H).
+  2. ``select_budget`` (host): top-G by o * A * (1 + beta * H), skipping redundant overlaps.
   3. ``refine_stage`` (jit): L_photo + L_surf + L_norm + L_plate on mu, R, sigma of the G survivors.
   4. ``assign_normals`` (host): sign of the shortest axis from the nearest mesh face.
 
@@ -88,6 +88,14 @@ def _activate(params, scene: Scene):
             jax.nn.sigmoid(params["opacity"]), jax.nn.sigmoid(params["color"]))
 
 
+def normal_to_quat(n: jax.Array) -> jax.Array:
+    """Unit quaternions [P, 4] (wxyz) whose rotation takes the x axis to +-n [P, 3] (sign free: a
+    Gaussian's axis has none; choosing n_x >= 0 keeps the half-angle formula away from its pole)."""
+    n = n * jnp.where(n[:, :1] < 0, -1.0, 1.0)
+    q = jnp.stack([1.0 + n[:, 0], jnp.zeros_like(n[:, 0]), -n[:, 2], n[:, 1]], -1)
+    return q / jnp.linalg.norm(q, axis=-1, keepdims=True)
+
+
 def init_params(scene: Scene, cfg: FitConfig) -> tuple[dict, jax.Array]:
     """Initial Gaussians at the first ``init_points`` surface samples, padded to capacity.
 
@@ -103,10 +111,14 @@ def init_params(scene: Scene, cfg: FitConfig) -> tuple[dict, jax.Array]:
     nn = -jax.lax.top_k(-d2, 3)[0]
     s = jnp.sqrt(jnp.maximum(jnp.mean(nn, -1), 1e-10))
     pad = cap - n0
+    # Tangent discs: axis 0 along the sample normal, thinned by init_flat (1 = isotropic 3DGS init).
+    log_s = jnp.log(s[:, None] * jnp.array([dc.init_flat, 1.0, 1.0]))
+    quats = jnp.pad(normal_to_quat(scene.sample_normals[:n0]), ((0, pad), (0, 0)))
+    quats = quats.at[n0:, 0].set(1.0)
     params = {
         "means": jnp.pad((p - scene.centre) / scene.radius, ((0, pad), (0, 0))),
-        "quats": jnp.tile(jnp.array([1.0, 0.0, 0.0, 0.0]), (cap, 1)),
-        "log_scales": jnp.pad(jnp.log(jnp.repeat(s[:, None], 3, 1)), ((0, pad), (0, 0)), constant_values=-7.0),
+        "quats": quats,
+        "log_scales": jnp.pad(log_s, ((0, pad), (0, 0)), constant_values=-7.0),
         "opacity": jnp.full((cap,), _logit(dc.init_opacity)),
         "color": jnp.pad(_logit(0.5 * (scene.sample_normals[:n0] + 1.0)), ((0, pad), (0, 0))),
     }
@@ -256,7 +268,8 @@ def max_projected_area(scales: np.ndarray) -> np.ndarray:
 
 def select_budget(params: dict, active: np.ndarray, scene: Scene, vertices: np.ndarray,
                   vertex_curv: np.ndarray, cfg: FitConfig, seed: int = 0) -> dict:
-    """Stage 2 (host): keep the top-G active Gaussians by o * A * (1 + beta * H).
+    """Stage 2 (host): keep the top-G active Gaussians by o * A * (1 + beta * H); with
+    ``select.suppress`` > 0, candidates within that many sigma of a kept one wait (``_suppress_redundant``).
 
     vertices [V, 3], vertex_curv [V] normalised mean curvature in [0, 1]. If fewer than G are active,
     the remainder is filled with fresh Gaussians at random surface samples (tau_f in-plane scale).
@@ -272,7 +285,9 @@ def select_budget(params: dict, active: np.ndarray, scene: Scene, vertices: np.n
     h = vertex_curv[nearest]
     score = (1.0 / (1.0 + np.exp(-p["opacity"][idx]))) * max_projected_area(np.exp(p["log_scales"][idx])) \
         * (1.0 + sc.beta * h)
-    keep = idx[np.argsort(-score, kind="stable")[:g]]
+    order = idx[np.argsort(-score, kind="stable")]
+    keep = order[:g] if sc.suppress <= 0 else _suppress_redundant(
+        means[order], np.exp(p["log_scales"][order]), p["quats"][order], g, sc.suppress, order)
     out = {k: v[keep] for k, v in p.items()}
     short = g - len(keep)
     if short > 0:
@@ -284,6 +299,29 @@ def select_budget(params: dict, active: np.ndarray, scene: Scene, vertices: np.n
                 "opacity": np.zeros(short), "color": np.log(0.5 * (nrm + 1) + 1e-4) - np.log1p(-0.5 * (nrm + 1) + 1e-4)}
         out = {k: np.concatenate([out[k], fill[k]]).astype(np.float32) for k in out}
     return {k: jnp.asarray(v, jnp.float32) for k, v in out.items()}
+
+
+def _suppress_redundant(means, scales, quats, g: int, k: float, ids):
+    """Greedy top-G in score order that skips a candidate whose centre lies within k sigma of an
+    already kept primitive (it adds little coverage). Skipped ones refill the budget in further passes
+    at k/2, k/4, then without the test, each in score order, so the refill stays spread out too.
+    means [N, 3], scales [N, 3], quats [N, 4] sorted by descending score; ids [N]. Returns [<=G]."""
+    rot = np.asarray(raster.quat_to_rotmat(jnp.asarray(quats)))
+    inv = np.einsum("nij,nj,nkj->nik", rot, 1.0 / np.maximum(scales, 1e-9) ** 2, rot)  # Sigma^-1
+    kept, rest = [], list(range(len(means)))
+    for kk in (k, k / 2, k / 4, 0.0):
+        skipped = []
+        for i in rest:
+            if len(kept) == g:
+                break
+            if kept and kk > 0:
+                d = means[i] - means[kept]
+                if np.any(np.einsum("gi,gij,gj->g", d, inv[kept], d) < kk * kk):
+                    skipped.append(i)
+                    continue
+            kept.append(i)
+        rest = skipped
+    return ids[np.asarray(kept, int)]
 
 
 def _nearest_samples(means, samples, normals):
