@@ -8,12 +8,20 @@ picks the wrong side for that hand's grasps.
     python experiments/closing_probe.py --hand shadowhand --object contactdb+alarm_clock --n 16 \
         --save experiments/results/closing_probe_shadowhand.npz
     python experiments/closing_probe.py --hand shadowhand --grasps experiments/results/closing_probe_shadowhand.npz
+    python experiments/closing_probe.py --hand shadowhand --n 32 --seed 11 \
+        --override '{"object_surface": "hulls", "n_object_points": 4096, "n_primitive_points": 128}' \
+        --save experiments/results/closing_probe_shadowhand_dense.npz
+
+Besides the direction cases it runs the protocol with ramped servo targets (SimConfig.ramp_time)
+and lists, per grasp, which links touch the object first during closing and when.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
+import mujoco
 import numpy as np
 
 from mango_jax import graspdata, hands, sim, synth
@@ -27,6 +35,8 @@ def main():
     p.add_argument("--seed", type=int, default=3)
     p.add_argument("--grasps", default=None, help="npz with q (and object) instead of synthesising")
     p.add_argument("--save", default=None)
+    p.add_argument("--override", default="{}", help="JSON SynthConfig fields for synthesis")
+    p.add_argument("--ramps", default="0.6", help="comma-separated ramp times (s) to try")
     a = p.parse_args()
     hand = hands.load_hand(a.hand)
     if a.grasps:
@@ -35,8 +45,9 @@ def main():
     else:
         import jax
         obj_name = a.object
-        _, og = graspdata.object_geometry(obj_name, synth.SynthConfig())
-        q = np.asarray(synth.synthesize(hand, og, jax.random.key(a.seed), a.n).q, np.float64)
+        cfg = dataclasses.replace(synth.SynthConfig(), **json.loads(a.override))
+        _, og = graspdata.object_geometry(obj_name, cfg)
+        q = np.asarray(synth.synthesize(hand, og, jax.random.key(a.seed), a.n, cfg).q, np.float64)
         if a.save:
             np.savez(a.save, q=q.astype(np.float32), object=np.asarray(obj_name), hand=np.asarray(a.hand))
     scene = sim.make_scene(hand, obj_name)
@@ -49,8 +60,8 @@ def main():
     leaf[[0, scene.obj_body]] = False
     palm_level = (scene.subtree & leaf[None]).sum(1) >= 2
 
-    def run(d):
-        r = sim.evaluate(scene, None, q, backend="c", directions=d)
+    def run(d, sc=scene):
+        r = sim.evaluate(sc, None, q, backend="c", directions=d)
         return dict(success=int(r.success.sum()), n=len(q),
                     displacement_mm=np.round(1e3 * np.minimum(r.displacement, 9.0)).astype(int).tolist())
 
@@ -69,6 +80,37 @@ def main():
         n for n, f in zip(hand.joint_names[6:], palm_level) if f])))
     for name, d in cases.items():
         print(json.dumps(dict(case=name, **run(d))), flush=True)
+    for rt in [float(x) for x in a.ramps.split(",") if x]:
+        ramped = sim.make_scene(hand, obj_name, sim.SimConfig(ramp_time=rt))
+        print(json.dumps(dict(case=f"ramp {rt} s", **run(d0, ramped))), flush=True)
+        if palm_level.any():
+            d = d0.copy()
+            d[:, palm_level] = 0
+            print(json.dumps(dict(case=f"ramp {rt} s, palm-level joints held", **run(d, ramped))), flush=True)
+    for i, touches in enumerate(first_touches(scene, q, d0)):
+        print(json.dumps(dict(grasp=i, first_touches=touches)))
+
+
+def first_touches(scene, q, dirs, window: float = 0.3, n_links: int = 4):
+    """Per grasp, the first links (name, time in s) to touch the object during closing (C path)."""
+    qpos0, ctrl = sim.initial_state(scene, q, dirs)
+    qpen = qpos0.copy()
+    qpen[:, :q.shape[1]] = q
+    traj = sim._run_c(scene, qpos0, ctrl, qpen, trajectory=True)["traj"]
+    m, ob = scene.mj_model, scene.obj_body
+    d = mujoco.MjData(m)
+    out = []
+    for tr in traj:
+        seen = {}
+        for t in range(int(window / scene.cfg.timestep)):
+            d.qpos[:] = tr[t]
+            mujoco.mj_forward(m, d)
+            for c in d.contact[:d.ncon]:
+                b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+                if ob in (b1, b2) and c.dist <= 0:
+                    seen.setdefault(m.body(b1 if b2 == ob else b2).name, round((t + 1) * scene.cfg.timestep, 3))
+        out.append(sorted(seen.items(), key=lambda kv: kv[1])[:n_links])
+    return out
 
 
 if __name__ == "__main__":

@@ -112,8 +112,14 @@ def object_geometry(name: str, cfg: synth_lib.SynthConfig):
     """(ObjectMesh, ObjectGeometry) of a benchmark object or mesh path."""
     from . import objects
     obj = objects.load_object(name)
-    pts, _ = objects.surface_samples(obj, cfg.n_sdf_samples, seed=0)
-    return obj, synth_lib.object_geometry(pts, objects.convex_decomposition(obj), cfg)
+    hulls = objects.convex_decomposition(obj)
+    if cfg.object_surface == "hulls":
+        pts = synth_lib.hull_surface_points(hulls, cfg.n_sdf_samples, seed=0)
+    elif cfg.object_surface == "mesh":
+        pts, _ = objects.surface_samples(obj, cfg.n_sdf_samples, seed=0)
+    else:
+        raise ValueError(f"SynthConfig.object_surface={cfg.object_surface!r}; valid: 'hulls', 'mesh'")
+    return obj, synth_lib.object_geometry(pts, hulls, cfg)
 
 
 def _rotations(q: np.ndarray) -> np.ndarray:

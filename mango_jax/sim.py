@@ -59,6 +59,10 @@ class SimConfig:
     """
     timestep: float = 0.005            # one fixed integrator step (protocol: <= 5 ms)
     close_time: float = 1.0
+    # Servo targets move linearly from q_outer to q_inner over this time (0: a step to q_inner,
+    # the protocol as judged so far). A diagnostic: slower closing lowers the impact when one
+    # digit arrives first (results/sim.md, "Thumb first"); not used for any recorded label.
+    ramp_time: float = 0.0
     push_time: float = 1.0
     push_scale: float = 0.5            # push force = push_scale * m_object * 9.81 N
     success_dist: float = 0.02         # m
@@ -105,6 +109,8 @@ class SimConfig:
         if not 0 < self.timestep <= 0.005:
             raise ValueError(f"SimConfig.timestep={self.timestep} must be in (0, 0.005] s "
                              "(the protocol fixes at most 5 ms)")
+        if not 0 <= self.ramp_time <= self.close_time:
+            raise ValueError(f"SimConfig.ramp_time={self.ramp_time} must be in [0, close_time]")
         for f in ("close_time", "push_time", "joint_kp", "joint_armature", "wrist_kp_lin",
                   "wrist_kp_rot", "wrist_armature_lin", "wrist_armature_rot", "density"):
             if not getattr(self, f) > 0:
@@ -358,6 +364,12 @@ def _check_inputs(scene: Scene, q) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- MJX path
 
+def _ramp(cfg: SimConfig, step, xp=np):
+    """Fraction of the way from the start targets to q_inner after closing step ``step``
+    (numpy or jax.numpy as ``xp``)."""
+    return xp.minimum(1.0, (step + 1) * cfg.timestep / cfg.ramp_time)
+
+
 def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
     """qpos0 [B, nq], ctrl [B, nu], qpen [B, nq] (pose for penetration) -> dict of [B] arrays."""
     import jax
@@ -368,6 +380,7 @@ def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
     ob = scene.obj_body
     force = jnp.asarray(PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, jnp.float32)
     forces = jnp.concatenate([jnp.zeros((1, 3)), force])                          # [7, 3]
+    closing = jnp.arange(7) == 0
     steps = np.array([cfg.close_steps] + [cfg.push_steps] * 6)
     if not np.all(steps == steps[0]):
         raise ValueError("the MJX path needs close_time == push_time (one scan length)")
@@ -381,15 +394,20 @@ def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
     def one(qpos, u, qp):
         dp = mjx.collision(mx, mjx.kinematics(mx, d0.replace(qpos=qp)))
         pen = jnp.maximum(0.0, -jnp.min(contacts(dp), initial=jnp.inf))
+        u0 = qpos[jnp.asarray(scene.act_qadr)]
         d = d0.replace(qpos=qpos, ctrl=u)
 
-        def phase(carry, f):
+        def phase(carry, xs):
+            f, is_close = xs
             d, bad = carry
             xfrc = jnp.zeros_like(d.xfrc_applied).at[ob, :3].set(f)
             d = d.replace(xfrc_applied=xfrc)
 
-            def step(_, c):
+            def step(i, c):
                 d, bad = c
+                if cfg.ramp_time > 0:
+                    a = jnp.where(is_close, _ramp(cfg, i.astype(jnp.float32), jnp), 1.0)
+                    d = d.replace(ctrl=u0 + a * (u - u0))
                 d = mjx.step(mx, d)
                 bad = bad | ~jnp.all(jnp.isfinite(d.qpos)) | (jnp.max(jnp.abs(d.qvel)) > cfg.diverge_speed)
                 return d, bad
@@ -397,7 +415,7 @@ def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
             d, bad = jax.lax.fori_loop(0, n, step, (d, bad))
             return (d, bad), d.xipos[ob]
 
-        (d, bad), com = jax.lax.scan(phase, (d, jnp.zeros((), bool)), forces)
+        (d, bad), com = jax.lax.scan(phase, (d, jnp.zeros((), bool)), (forces, closing))
         dist = contacts(d)
         ncon = jnp.sum(dist <= 0.0)
         return dict(com=com, bad=bad, ncon=ncon, pen=pen)
@@ -470,6 +488,10 @@ def _run_c(scene: Scene, qpos0, ctrl, qpen, nthread: int | None = None, trajecto
             n = sl.stop - sl.start
             control = np.empty((n, T, nu + nb * 6))
             control[:, :, :nu] = ctrl[sl, None, :]
+            if cfg.ramp_time > 0:
+                u0 = qpos0[sl][:, scene.act_qadr]
+                a = _ramp(cfg, np.arange(cfg.close_steps, dtype=float))[None, :, None]
+                control[:, :cfg.close_steps, :nu] = u0[:, None] + a * (ctrl[sl] - u0)[:, None]
             control[:, :, nu:] = xfrc[None]
             st, _ = pool.rollout(m, datas, states[sl], control, control_spec=CONTROL_SPEC)
             time_ok = np.all(np.abs(st[:, :, 0] - t_expect[None]) < 0.5 * cfg.timestep, 1)

@@ -54,6 +54,9 @@ class SynthConfig:
     """One setting for every hand (benchmark rule). Lengths in metres, angles in radians."""
     n_iter: int = 3000                # annealing steps
     n_contacts: int = 4               # contact keypoints per grasp
+    # Every contact on its own link: two contacts on one link (or the same keypoint twice)
+    # satisfy E_fc with fewer real contacts than n_contacts.
+    distinct_links: bool = False
     step_size: float = 0.005          # normalised step at T0 (DexGraspNet)
     temp_start: float = 18.0          # T0 (DexGraspNet)
     temp_decay: float = 0.95
@@ -77,6 +80,11 @@ class SynthConfig:
     grid_margin: float = 0.03
     n_sdf_samples: int = 30000        # surface samples the grid is built from
     n_object_points: int = 1024       # surface points tested against the hand primitives
+    # Surface the distances are measured to: "hulls" = the outer surface of the convex
+    # decomposition the simulator collides with; "mesh" = the object mesh. The hulls lie up to
+    # several mm outside the mesh in concave regions, so grasps made against the mesh penetrate
+    # the simulated object there (2-5 mm on shadowhand's fingertips and palm, measured).
+    object_surface: str = "mesh"
     # Points on each hand collision primitive tested against the object SDF (0 = off): catches
     # primitives that sink between object points and keypoints (sparse on small links).
     n_primitive_points: int = 0
@@ -111,6 +119,29 @@ def hull_planes(hulls) -> list[tuple[np.ndarray, np.ndarray]]:
             n, off = -n, -off
         out.append((n, off))
     return out
+
+
+def hull_surface_points(hulls, n: int, seed: int = 0) -> np.ndarray:
+    """n [n,3] area-uniform samples of the outer surface of a union of convex hulls (trimesh
+    meshes): samples of every hull's faces that lie inside no other hull."""
+    import trimesh
+    planes = hull_planes(hulls)
+    area = np.array([h.area for h in hulls])
+    rng = np.random.default_rng(seed)
+    out, m = [], 2 * n
+    while sum(len(o) for o in out) < n:
+        counts = rng.multinomial(m, area / area.sum())
+        for i, (h, c) in enumerate(zip(hulls, counts)):
+            if not c:
+                continue
+            p, _ = trimesh.sample.sample_surface(h, int(c), seed=int(rng.integers(1 << 31)))
+            inside = np.zeros(len(p), bool)
+            for j, (nj, off) in enumerate(planes):
+                if j != i:
+                    inside |= np.all(p @ nj.T < off[None] - 1e-6, axis=1)
+            out.append(p[~inside])
+    pts = np.concatenate(out)
+    return pts[rng.permutation(len(pts))[:n]]
 
 
 def object_geometry(points: np.ndarray, hulls, cfg: SynthConfig = SynthConfig(),
@@ -199,7 +230,8 @@ def _norm(v: jax.Array) -> jax.Array:
 class HandGeometry:
     """Arrays derived from a hand model for the energies and the initialisation.
 
-    candidates [C] int32 keypoint indices allowed as contacts; geom_body [Gh] int32,
+    candidates [C] int32 keypoint indices allowed as contacts; cand_body [C] int32 their links;
+    geom_body [Gh] int32,
     geom_type [Gh] int32, geom_size [Gh,3], geom_pos [Gh,3], geom_mat [Gh,3,3] collision
     primitives in body frames; prim_points [Gh,S,3] points on each primitive's surface in its
     body frame (S = n_primitive_points, may be 0); spen_thr [K,K] per-pair self-penetration margin (0 = ignored);
@@ -207,6 +239,7 @@ class HandGeometry:
     q_lower [Q], q_upper [Q] joint limits (wrist entries unbounded).
     """
     candidates: jax.Array
+    cand_body: jax.Array
     geom_body: jax.Array
     geom_type: jax.Array
     geom_size: jax.Array
@@ -300,7 +333,8 @@ def hand_geometry(hand, cfg: SynthConfig = SynthConfig()) -> HandGeometry:
         d_ref = np.minimum(d_ref, np.linalg.norm(pq[:, None] - pq[None], axis=-1))
     thr = np.where(gd >= 2, np.minimum(cfg.spen_margin, d_ref), 0.0)
     f32 = lambda a: jnp.asarray(a, jnp.float32)
-    return HandGeometry(candidates=jnp.asarray(cand, jnp.int32), geom_body=jnp.asarray(model.geom_bodyid[g], jnp.int32),
+    return HandGeometry(candidates=jnp.asarray(cand, jnp.int32),
+                        cand_body=jnp.asarray(kp_body[cand], jnp.int32), geom_body=jnp.asarray(model.geom_bodyid[g], jnp.int32),
                         geom_type=jnp.asarray(types, jnp.int32), geom_size=f32(model.geom_size[g]),
                         geom_pos=f32(model.geom_pos[g]), geom_mat=f32(mats),
                         prim_points=f32(_primitive_points(types, model.geom_size[g], model.geom_pos[g],
@@ -471,6 +505,23 @@ class SynthResult:
     accept_rate: jax.Array
 
 
+def distinct_links(hg: HandGeometry, c: jax.Array) -> jax.Array:
+    """True when the contacts c [n] (indices into hg.candidates) lie on n different links."""
+    b = hg.cand_body[c]
+    return ~jnp.any((b[:, None] == b[None]) & jnp.tri(len(b), k=-1, dtype=bool))
+
+
+def sample_contacts(key: jax.Array, hg: HandGeometry, n: int, distinct: bool,
+                    tries: int = 64) -> jax.Array:
+    """n contact indices [n] into hg.candidates, uniform; with ``distinct`` the first of
+    ``tries`` draws whose contacts lie on different links (the last draw if none does)."""
+    if not distinct:
+        return jax.random.randint(key, (n,), 0, hg.candidates.shape[0])
+    c = jax.random.randint(key, (tries, n), 0, hg.candidates.shape[0])
+    ok = jax.vmap(lambda ci: distinct_links(hg, ci))(c)
+    return c[jnp.argmax(ok.at[-1].set(True))]
+
+
 def make_synth_fn(hand, cfg: SynthConfig = SynthConfig(), over_objects: bool = False):
     """Build ``synth(model, hg, og, keys [B]) -> SynthResult`` (jitted) for one hand.
 
@@ -497,7 +548,7 @@ def make_synth_fn(hand, cfg: SynthConfig = SynthConfig(), over_objects: bool = F
         k_init, k_c, k_loop = jax.random.split(key, 3)
         q = project(init_grasp(k_init, hg, og, cfg, mimic), hg)
         n_cand = hg.candidates.shape[0]
-        c = jax.random.randint(k_c, (cfg.n_contacts,), 0, n_cand)
+        c = sample_contacts(k_c, hg, cfg.n_contacts, cfg.distinct_links)
         vg = jax.value_and_grad(lambda q, c: energy(model, hg, og, q, c), has_aux=True)
         terms0 = jax.eval_shape(lambda: energy(model, hg, og, q, c)[1])
         terms0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), terms0)
@@ -512,6 +563,8 @@ def make_synth_fn(hand, cfg: SynthConfig = SynthConfig(), over_objects: bool = F
             q2 = project(q - s * g / (jnp.sqrt(ema) + 1e-6), hg)
             sw = (jax.random.uniform(k_sw, (cfg.n_contacts,)) < cfg.switch_prob) & (t > 0)
             c2 = jnp.where(sw, jax.random.randint(k_new, (cfg.n_contacts,), 0, n_cand), c)
+            if cfg.distinct_links:   # a switch that would share a link is not proposed
+                c2 = jnp.where(distinct_links(hg, c2), c2, c)
             (e2, terms2), g2 = vg(q2, c2)
             ok = (jax.random.uniform(k_acc) < jnp.exp((e - e2) / temp)) & jnp.isfinite(e2)
             ok = ok & jnp.all(jnp.isfinite(g2))

@@ -175,3 +175,26 @@ def test_mjx_agrees_with_c(scene, batch, res_c):
     # (the pushed object may hit the hand on its way, so the distances themselves differ).
     assert r.displacement[0] < 0.02
     assert r.displacement[1] > 1.0 and r.contact_count[1] == 0
+
+
+def test_ramped_closing_moves_the_targets_gradually(q_hold):
+    cfg = sim.SimConfig(ramp_time=0.6)
+    ramped = sim.make_scene(HAND, OBJ, cfg)
+    step = sim.make_scene(HAND, OBJ)
+    d = sim.closing_directions(step, None, q_hold)
+    qpos0, _ = sim.initial_state(step, q_hold, d)
+    a, b = sim.rollout_trajectory(step, q_hold[0]), sim.rollout_trajectory(ramped, q_hold[0])
+    j = slice(6, step.hand.nq)
+    k = int(0.05 / cfg.timestep)      # after 50 ms the step servos are far along, the ramp is not
+    assert np.abs(b[k, j] - qpos0[0, j]).sum() < 0.5 * np.abs(a[k, j] - qpos0[0, j]).sum()
+    assert sim.evaluate(ramped, None, q_hold, backend="c", nthread=1).success[0]   # still holds
+    with pytest.raises(ValueError, match="ramp_time"):
+        sim.make_scene(HAND, OBJ, sim.SimConfig(ramp_time=2.0))
+
+
+def test_ramped_closing_mjx_matches_c(q_hold):
+    ramped = sim.make_scene(HAND, OBJ, dataclasses.replace(sim.SimConfig(), ramp_time=0.6, chunk=1))
+    c = sim.evaluate(ramped, None, q_hold, backend="c", nthread=1)
+    m = sim.evaluate(ramped, None, q_hold, backend="mjx")
+    np.testing.assert_array_equal(m.success, c.success)
+    assert m.displacement[0] < 0.02 and not m.diverged.any()

@@ -135,3 +135,36 @@ def test_primitive_points_lie_on_the_collision_primitives():
     d = jax.vmap(synth._primitive_sdf)(hg.geom_type, hg.geom_size, local)
     assert float(jnp.abs(d).max()) < 5e-4    # tessellation of curved primitives (0.13 mm measured)
     assert synth.hand_geometry(hand, CFG).prim_points.shape[1] == 0
+
+
+def test_distinct_link_contacts_are_sampled_and_kept():
+    hand = hands.load_hand("shadowhand")      # 17 of its candidates share the palm link
+    hg = synth.hand_geometry(hand, CFG)
+    keys = jax.random.split(jax.random.key(0), 256)
+    draw = lambda distinct: jax.vmap(lambda k: synth.sample_contacts(k, hg, 4, distinct))(keys)
+    ok = lambda c: np.asarray(jax.vmap(lambda ci: synth.distinct_links(hg, ci))(c))
+    assert ok(draw(True)).all()
+    assert ok(draw(False)).mean() < 0.8       # uniform draws often share a link (0.5 measured)
+    # Through the optimiser, contact switches keep the links distinct.
+    obj, og = _object("contactdb+cube_small")
+    cfg = dataclasses_replace(CFG, n_iter=40, decay_every=1, distinct_links=True)
+    res = synth.synthesize(hand, og, jax.random.key(1), 8, cfg)
+    body = np.asarray(hand.keypoints.body)[np.asarray(res.contacts)]
+    assert all(len(set(b)) == 4 for b in body), body
+
+
+def test_hull_surface_points_lie_on_the_outer_surface_of_the_hulls():
+    obj = objects.load_object("contactdb+alarm_clock")     # 8 overlapping hulls
+    hulls = objects.convex_decomposition(obj)
+    pts = synth.hull_surface_points(hulls, 2000, seed=0)
+    assert pts.shape == (2000, 3)
+    # Signed distance to each hull: max over its face planes (<= 0 inside).
+    sd = np.stack([np.max(pts @ n.T - off[None], 1) for n, off in synth.hull_planes(hulls)], 1)
+    assert np.all(np.abs(sd).min(1) < 1e-6)              # on some hull's surface
+    assert np.all(sd.min(1) > -1e-6)                     # inside none
+    cfg = dataclasses_replace(CFG, object_surface="hulls")
+    _, og = graspdata.object_geometry("contactdb+alarm_clock", cfg)
+    d = np.asarray(synth.sdf(og, jnp.asarray(pts[:200], jnp.float32)))
+    assert np.median(np.abs(d)) < 1.5e-3                 # grid resolution (48^3 here)
+    with pytest.raises(ValueError, match="object_surface"):
+        graspdata.object_geometry("contactdb+alarm_clock", dataclasses_replace(CFG, object_surface="x"))
