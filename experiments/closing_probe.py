@@ -87,20 +87,18 @@ def main():
             d = d0.copy()
             d[:, palm_level] = 0
             print(json.dumps(dict(case=f"ramp {rt} s, palm-level joints held", **run(d, ramped))), flush=True)
-    for i, touches in enumerate(first_touches(scene, q, d0)):
+    for i, touches in enumerate(first_touches(scene, q)):
         print(json.dumps(dict(grasp=i, first_touches=touches)))
 
 
-def first_touches(scene, q, dirs, window: float = 0.3, n_links: int = 4):
-    """Per grasp, the first links (name, time in s) to touch the object during closing (C path)."""
-    qpos0, ctrl = sim.initial_state(scene, q, dirs)
-    qpen = qpos0.copy()
-    qpen[:, :q.shape[1]] = q
-    traj = sim._run_c(scene, qpos0, ctrl, qpen, trajectory=True)["traj"]
+def first_touches(scene, q, window: float = 0.3, n_links: int = 4):
+    """Per grasp, the first links (name, time in s) to touch the object during the protocol's
+    closing (C path)."""
     m, ob = scene.mj_model, scene.obj_body
     d = mujoco.MjData(m)
     out = []
-    for tr in traj:
+    for qi in q:
+        tr = sim.rollout_trajectory(scene, qi)
         seen = {}
         for t in range(int(window / scene.cfg.timestep)):
             d.qpos[:] = tr[t]
