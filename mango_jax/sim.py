@@ -353,6 +353,12 @@ def initial_state(scene: Scene, q: np.ndarray, dirs: np.ndarray):
     return qpos0, target[:, scene.act_qadr]
 
 
+def _ramp(cfg: SimConfig, step, xp=np):
+    """Fraction of the way from the start targets to q_inner after closing step ``step``
+    (numpy or jax.numpy as ``xp``)."""
+    return xp.minimum(1.0, (step + 1) * cfg.timestep / cfg.ramp_time)
+
+
 def _check_inputs(scene: Scene, q) -> np.ndarray:
     q = np.asarray(q)
     if q.ndim != 2:
@@ -363,12 +369,6 @@ def _check_inputs(scene: Scene, q) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- MJX path
-
-def _ramp(cfg: SimConfig, step, xp=np):
-    """Fraction of the way from the start targets to q_inner after closing step ``step``
-    (numpy or jax.numpy as ``xp``)."""
-    return xp.minimum(1.0, (step + 1) * cfg.timestep / cfg.ramp_time)
-
 
 def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
     """qpos0 [B, nq], ctrl [B, nu], qpen [B, nq] (pose for penetration) -> dict of [B] arrays."""

@@ -505,7 +505,7 @@ class SynthResult:
     accept_rate: jax.Array
 
 
-def distinct_links(hg: HandGeometry, c: jax.Array) -> jax.Array:
+def on_distinct_links(hg: HandGeometry, c: jax.Array) -> jax.Array:
     """True when the contacts c [n] (indices into hg.candidates) lie on n different links."""
     b = hg.cand_body[c]
     return ~jnp.any((b[:, None] == b[None]) & jnp.tri(len(b), k=-1, dtype=bool))
@@ -518,7 +518,7 @@ def sample_contacts(key: jax.Array, hg: HandGeometry, n: int, distinct: bool,
     if not distinct:
         return jax.random.randint(key, (n,), 0, hg.candidates.shape[0])
     c = jax.random.randint(key, (tries, n), 0, hg.candidates.shape[0])
-    ok = jax.vmap(lambda ci: distinct_links(hg, ci))(c)
+    ok = jax.vmap(lambda ci: on_distinct_links(hg, ci))(c)
     return c[jnp.argmax(ok.at[-1].set(True))]
 
 
@@ -564,7 +564,7 @@ def make_synth_fn(hand, cfg: SynthConfig = SynthConfig(), over_objects: bool = F
             sw = (jax.random.uniform(k_sw, (cfg.n_contacts,)) < cfg.switch_prob) & (t > 0)
             c2 = jnp.where(sw, jax.random.randint(k_new, (cfg.n_contacts,), 0, n_cand), c)
             if cfg.distinct_links:   # a switch that would share a link is not proposed
-                c2 = jnp.where(distinct_links(hg, c2), c2, c)
+                c2 = jnp.where(on_distinct_links(hg, c2), c2, c)
             (e2, terms2), g2 = vg(q2, c2)
             ok = (jax.random.uniform(k_acc) < jnp.exp((e - e2) / temp)) & jnp.isfinite(e2)
             ok = ok & jnp.all(jnp.isfinite(g2))

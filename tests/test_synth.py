@@ -142,7 +142,7 @@ def test_distinct_link_contacts_are_sampled_and_kept():
     hg = synth.hand_geometry(hand, CFG)
     keys = jax.random.split(jax.random.key(0), 256)
     draw = lambda distinct: jax.vmap(lambda k: synth.sample_contacts(k, hg, 4, distinct))(keys)
-    ok = lambda c: np.asarray(jax.vmap(lambda ci: synth.distinct_links(hg, ci))(c))
+    ok = lambda c: np.asarray(jax.vmap(lambda ci: synth.on_distinct_links(hg, ci))(c))
     assert ok(draw(True)).all()
     assert ok(draw(False)).mean() < 0.8       # uniform draws often share a link (0.5 measured)
     # Through the optimiser, contact switches keep the links distinct.
