@@ -40,6 +40,8 @@ def main():
     p.add_argument("--ls-iterations", type=int, default=None)
     p.add_argument("--hands", default=None, help="comma-separated subset of the hands")
     p.add_argument("--synth", default=None, help="use judged training candidates of this object")
+    p.add_argument("--override", default="{}", help="JSON SimConfig fields for judging (the grasps are "
+                   "made under the defaults), e.g. '{\"impratio\": 10}'")
     p.add_argument("--out", default="experiments/results/sim_agreement.json")
     a = p.parse_args()
     import faulthandler
@@ -63,7 +65,7 @@ def main():
         print(hand, "grasps", np.bincount(tag, minlength=4).tolist(), flush=True)
         # Small MJX chunks on CPU: at batch 128 XLA:CPU stalled here (all threads idle, see sim.md).
         over = {k: v for k, v in dict(iterations=a.iterations, ls_iterations=a.ls_iterations).items()
-                if v is not None}
+                if v is not None} | json.loads(a.override)
         scene = sim.make_scene(hand, obj, dataclasses.replace(sim.SimConfig(), chunk=a.chunk, **over))
         t = time.perf_counter()
         rc = sim.evaluate(scene, None, q, backend="c")

@@ -161,6 +161,23 @@ def candidate_path(cand: Path, hand: str, obj: str, rnd: int) -> Path:
     return Path(cand) / hand / f"{obj}.r{rnd}.npz"
 
 
+def sim_signature(cfg=None) -> str:
+    """The simulation setting a judgement was made under (JSON of SimConfig without the
+    batching fields, and the library's protocol version). Labels judged under another setting
+    are stale and are judged again."""
+    from . import sim
+    d = dataclasses.asdict(cfg or sim.SimConfig())
+    for k in ("chunk", "c_chunk"):
+        d.pop(k)
+    d["protocol_version"] = sim.PROTOCOL_VERSION
+    return json.dumps(d, sort_keys=True)
+
+
+def is_judged(z: dict, signature: str | None = None) -> bool:
+    """A candidate file's labels exist and were made under the current (or given) setting."""
+    return "success" in z and str(z.get("sim_config", "")) == (signature or sim_signature())
+
+
 def _load_npz(path: Path) -> dict:
     with np.load(path) as z:
         return {k: z[k] for k in z.files}
@@ -213,13 +230,15 @@ def synth_objects(hand, names: list[str], keys_of, paths: list[Path], synth_cfg,
 
 def judge_file(path: Path, scene, backend: str = "auto", prefilter_dist: float = 0.0,
                nthread: int | None = None) -> dict:
-    """Add simulation results to a candidate file (rewritten atomically); no-op when present.
+    """Add simulation results to a candidate file (rewritten atomically); no-op when present
+    and made under the scene's setting (labels of another setting are replaced).
 
     prefilter_dist > 0: candidates whose contacts end farther than this from the surface are
     counted as failures without being simulated (``simulated`` says which were)."""
     from . import sim
     z = _load_npz(path)
-    if "success" in z:
+    sig = sim_signature(scene.cfg if scene is not None else None)
+    if is_judged(z, sig):
         return z
     q = z["q"]
     run = (z["e_max_contact_dist"] <= prefilter_dist) if prefilter_dist > 0 else np.ones(len(q), bool)
@@ -232,16 +251,16 @@ def judge_file(path: Path, scene, backend: str = "auto", prefilter_dist: float =
         r = sim.evaluate(scene, None, q[run], backend=backend, nthread=nthread)
         for k in out:
             out[k][run] = getattr(r, k)
-    z.update(out, simulated=run, sim_seconds=np.asarray(time.time() - t0))
+    z.update(out, simulated=run, sim_seconds=np.asarray(time.time() - t0), sim_config=np.asarray(sig))
     atomic_write(path, _npz_bytes(**z))
     return z
 
 
 def _judged_rounds(cand: Path, hand: str, obj: str) -> list[dict]:
-    out, r = [], 0
+    out, r, sig = [], 0, sim_signature()
     while (p := candidate_path(cand, hand, obj, r)).is_file():
         z = _load_npz(p)
-        if "success" not in z:
+        if not is_judged(z, sig):
             break
         out.append(z)
         r += 1
@@ -253,7 +272,7 @@ def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path) -
     rounds = _judged_rounds(cand, hand.name, obj_name)
     if not rounds:
         raise FileNotFoundError(f"no judged candidates of {hand.name}/{obj_name} under {cand}")
-    skip = ("synth_seconds", "sim_seconds")
+    skip = ("synth_seconds", "sim_seconds", "sim_config")
     f = {k: np.concatenate([z[k] for z in rounds]) for k in rounds[0] if k not in skip}
     q = f["q"]
     ok = np.nonzero(f["success"])[0]
@@ -270,6 +289,7 @@ def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path) -
     arrays = dict(joint_names=np.asarray(hand.joint_names), hand=np.asarray(hand.name),
                   object=np.asarray(obj_name), stats=np.asarray(json.dumps(stats)),
                   config=np.asarray(json.dumps(dataclasses.asdict(cfg))),
+                  sim_config=np.asarray(sim_signature()),
                   **{k: v[keep] for k, v in f.items() if k != "simulated"})
     arrays["q"] = arrays["q"].astype(np.float32)
     atomic_write(pair_path(out, hand.name, obj_name), _npz_bytes(**arrays))
@@ -301,13 +321,17 @@ class _Judge:
 
 
 def _pair_open(out: Path, hand: str, obj: str, cfg: DataConfig) -> bool:
-    """A pair still needs work: no pair file, or one finalised short of ``min_per_pair``
-    successes with rounds left (e.g. judged on a CPU host); its candidates are reused."""
+    """A pair still needs work: no pair file, one judged under another simulation setting, or
+    one finalised short of ``min_per_pair`` successes with rounds left (e.g. judged on a CPU
+    host); its candidates are reused."""
     p = pair_path(out, hand, obj)
     if not p.is_file():
         return True
     with np.load(p) as z:
         st = json.loads(str(z["stats"]))
+        stale = "sim_config" not in z.files or str(z["sim_config"]) != sim_signature()
+    if stale:
+        return True
     return st["n_success"] < cfg.min_per_pair and st["rounds"] < cfg.max_rounds
 
 
@@ -543,7 +567,7 @@ def baseline_summary(z: dict, cfg: BaselineConfig) -> dict:
                 q_success=[q[s][ok[s]].tolist() for s in sl],
                 penetration_mm=[float(1e3 * np.nanmean(z["penetration"][s])) for s in sl],
                 synth_seconds=float(z["synth_seconds"]), sim_seconds=float(z["sim_seconds"]),
-                n=int(len(q)))
+                n=int(len(q)), sim_config=str(z["sim_config"]))
 
 
 def run_baseline(hand_names=None, splits=TEST_SPLITS, cfg: BaselineConfig = BaselineConfig(),
@@ -572,7 +596,8 @@ def run_baseline(hand_names=None, splits=TEST_SPLITS, cfg: BaselineConfig = Base
         names, paths, outs = [], [], []
         for split in splits:
             for o in assets.split_objects(split)[:objects_limit]:
-                if not (cache / hn / split / f"{o}.json").is_file():
+                done = cache / hn / split / f"{o}.json"
+                if not (done.is_file() and json.loads(done.read_text()).get("sim_config") == sim_signature()):
                     names.append(o)
                     paths.append(Path(cand) / hn / split / f"{o}.npz")
                     outs.append(cache / hn / split / f"{o}.json")
@@ -621,7 +646,10 @@ def baseline_table(cache: Path = BASELINE_CACHE, hand_names=None, splits=TEST_SP
             files = sorted((cache / hn / split).glob("*.json"))
             if not files:
                 continue
-            rs = [json.loads(f.read_text()) for f in files]
+            rs = [r for r in (json.loads(f.read_text()) for f in files)
+                  if r.get("sim_config") == sim_signature()]   # stale labels are not results
+            if not rs:
+                continue
             per_seed = np.array([r["success"] for r in rs]).mean(0)  # mean over objects
             qs = [np.asarray(q) for r in rs for q in r["q_success"] if len(q)]
             div = joint_diversity(np.concatenate(qs)) if qs else float("nan")

@@ -48,6 +48,9 @@ CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLI
 PUSH_DIRS = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 0], [0, -1, 0], [0, 0, -1]],
                      np.float64)
 OBJECT_BODY = "sim_object"
+# Bumped whenever the library changes the physics beyond SimConfig's fields (it is part of the
+# signature judged labels carry, graspdata.sim_signature): 2 = impratio and one servo bandwidth.
+PROTOCOL_VERSION = 2
 OBJECT_CONTYPE, OBJECT_CONAFFINITY = 1, 2   # collides with hand geoms only (hands.py bits)
 
 
@@ -73,6 +76,9 @@ class SimConfig:
     # Hand joints: critically damped position servos with armature (see module docstring).
     joint_kp: float = 3.0              # N m/rad (10 flung light objects out of marginal grasps)
     joint_armature: float = 0.004      # kg m^2: w = sqrt(kp/armature) = 27 rad/s, w*dt = 0.14
+    # "inertia": every joint's kp scaled by its inertia over joint_armature, so all joints close
+    # at the one bandwidth w (see _scale_gains_by_inertia); "none": joint_kp on every joint.
+    gain_scaling: str = "inertia"
     joint_force_limit: float = 5.0     # N m; caps the servo torque
     # Wrist: six virtual joints held by stiff servos (armature bounds the frequency likewise).
     wrist_kp_lin: float = 5000.0       # N/m
@@ -85,6 +91,11 @@ class SimConfig:
     iterations: int = 4
     ls_iterations: int = 8
     cone: str = "elliptic"             # pyramidal at friction 3 made MJX and C disagree far more
+    # Friction-to-normal impedance ratio (elliptic cones). At 1, MuJoCo's soft friction lets a
+    # held object creep ~1 cm/s under the push with four digits on it, a solver artefact and not
+    # Coulomb friction at mu 3. Higher values stop more of it but split MJX from C: barrett's
+    # agreement stays 92% at 3, falls to 90% at 5 and 80% at 10 (results/sim.md, "Creep").
+    impratio: float = 3.0
     condim: int = 3
     max_contact_points: int = 64       # MJX contact budget (most penetrating kept); -1: all
     max_geom_pairs: int = -1           # MJX broad-phase budget of geom pairs; -1: all
@@ -109,9 +120,11 @@ class SimConfig:
         if not 0 < self.timestep <= 0.005:
             raise ValueError(f"SimConfig.timestep={self.timestep} must be in (0, 0.005] s "
                              "(the protocol fixes at most 5 ms)")
+        if self.gain_scaling not in ("inertia", "none"):
+            raise ValueError(f"SimConfig.gain_scaling={self.gain_scaling!r}; valid: 'inertia', 'none'")
         if not 0 <= self.ramp_time <= self.close_time:
             raise ValueError(f"SimConfig.ramp_time={self.ramp_time} must be in [0, close_time]")
-        for f in ("close_time", "push_time", "joint_kp", "joint_armature", "wrist_kp_lin",
+        for f in ("close_time", "push_time", "impratio", "joint_kp", "joint_armature", "wrist_kp_lin",
                   "wrist_kp_rot", "wrist_armature_lin", "wrist_armature_rot", "density"):
             if not getattr(self, f) > 0:
                 raise ValueError(f"SimConfig.{f}={getattr(self, f)} must be positive")
@@ -211,6 +224,7 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False) ->
     o.solver = _enum(mujoco.mjtSolver, "mjSOL_", cfg.solver)
     o.cone = _enum(mujoco.mjtCone, "mjCONE_", cfg.cone)
     o.iterations, o.ls_iterations = cfg.iterations, cfg.ls_iterations
+    o.impratio = cfg.impratio
 
     for g in spec.geoms:
         if g.contype or g.conaffinity:
@@ -268,6 +282,8 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False) ->
     model = spec.compile()
     if model.nq != hand.nq + 7:
         raise ValueError(f"scene qpos layout unexpected: {model.nq} != {hand.nq} + 7")
+    if cfg.gain_scaling == "inertia":
+        _scale_gains_by_inertia(model, hand, cfg)
 
     act_qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]].astype(np.int32)
     ob = model.body(OBJECT_BODY).id
@@ -286,6 +302,45 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False) ->
     return Scene(hand=hand, obj_name=obj.name, cfg=cfg, mj_model=model, act_qadr=act_qadr,
                  obj_body=int(ob), obj_mass=float(mp.mass), surface=surface,
                  subtree=anc[jb], n_hulls=len(hulls))
+
+
+def _scale_gains_by_inertia(model: mujoco.MjModel, hand, cfg: SimConfig) -> None:
+    """One servo bandwidth for every hand joint: kp_j = joint_kp * I_j / joint_armature, the
+    torque limit scaled alike and critical damping on I_j, with I_j the joint's diagonal of the joint-space inertia (armature
+    plus the links it carries) at the hand's mid-range pose. With one kp for all, a joint that
+    carries the whole hand (a wrist-level hinge) lagged the fingers by ~40 ms in a 100 ms closing
+    and swung the closed hand into the object (results/sim.md, "Servo bandwidth")."""
+    d = mujoco.MjData(model)
+    d.qpos[:hand.nq] = 0.5 * (np.asarray(hand.q_lower) + np.asarray(hand.q_upper))
+    d.qpos[:6] = 0.0
+    d.qpos[hand.nq + 3] = 1.0     # object free joint: unit quaternion
+    mujoco.mj_forward(model, d)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, full)
+    act_of = {int(model.actuator_trnid[a, 0]): a for a in range(model.nu)}
+    for name in hand.joint_names[6:]:
+        jid = model.joint(name).id
+        dof = model.jnt_dofadr[jid]
+        inertia = full[dof, dof]
+        kp = cfg.joint_kp * inertia / cfg.joint_armature
+        model.dof_damping[dof] = 2.0 * cfg.damping_ratio * np.sqrt(kp * inertia)
+        if jid in act_of:        # mimic followers have no servo
+            a = act_of[jid]
+            model.actuator_gainprm[a, 0] = kp
+            model.actuator_biasprm[a, 1] = -kp
+            model.actuator_forcerange[a] = np.array([-1.0, 1.0]) * cfg.joint_force_limit * inertia / cfg.joint_armature
+
+
+def servo_gains(scene: Scene) -> dict:
+    """Per hand joint: kp (N m/rad or N/m) and damping of the scene's servos."""
+    m = scene.mj_model
+    out = {}
+    for a in range(m.nu):
+        jid = int(m.actuator_trnid[a, 0])
+        name = m.joint(jid).name
+        if name not in hands_lib.WRIST_JOINTS:
+            out[name] = dict(kp=float(m.actuator_gainprm[a, 0]), damping=float(m.dof_damping[m.jnt_dofadr[jid]]))
+    return out
 
 
 # ----------------------------------------------------------------------------- controller

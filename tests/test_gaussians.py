@@ -260,3 +260,20 @@ def test_cli_fit_resumes_and_refits_changed_meshes(tmp_path, cube_fit, capsys):
     assert cli.main(args) == 0
     assert "0 already done, 1 to fit (1 stale" in capsys.readouterr().out
     assert io.load_npz(tmp_path / f"{stem}.npz")[1]["meta"]["mesh_sha256"] == load_mesh(stem).sha256
+
+
+def test_size_curvature_metric_sees_edges_of_a_box(cube_fit):
+    """The ball curvature separates a box's edges from its faces; the nearest-vertex one hardly
+    can (every vertex of this 8-vertex box is a corner)."""
+    from mango_jax.gaussians import quality
+    mesh, p = cube_fit
+    edge_dist = (1 - _cube_coords(p)[:, 1]) * 0.03               # m from the nearest edge
+
+    def with_size(size):                                          # in-plane size, thin plates
+        s = np.stack([np.full_like(size, 1e-5), size + 1e-4, size + 1e-4], 1)
+        return quality.metrics(p._replace(scales=s.astype(np.float32)), mesh)
+
+    small_at_edges, big_at_edges = with_size(edge_dist), with_size(0.03 - edge_dist)
+    assert small_at_edges["size_curv_spearman"] < -0.5, small_at_edges
+    assert big_at_edges["size_curv_spearman"] > 0.5, big_at_edges
+    assert not abs(small_at_edges["size_curv_spearman_vertex"]) > 0.3      # little or no signal

@@ -124,3 +124,17 @@ def test_judge_prefilter_skips_far_candidates(tmp_path):
     np.testing.assert_array_equal(out["success"][run], z["success"][:8][run])
     again = graspdata.judge_file(f, None, "c")          # already judged: read back, not re-run
     np.testing.assert_array_equal(again["success"], out["success"])
+
+
+def test_labels_of_another_simulation_setting_are_judged_again(tmp_path):
+    obj = "contactdb+alarm_clock"
+    z = np.load(graspdata.candidate_path(graspdata.CANDIDATES_DIR, "barrett", obj, 0))
+    held = np.flatnonzero(z["success"])[:2]          # committed candidates that hold now
+    f = tmp_path / "c.npz"
+    np.savez(f, **{k: z[k][held] for k in ("q", "e_max_contact_dist", "energy")})
+    weak = dataclasses.replace(sim.SimConfig(), push_scale=50.0)     # pushes no grasp survives
+    first = graspdata.judge_file(f, sim.make_scene("barrett", obj, weak), "c", nthread=1)
+    assert not first["success"].any()
+    assert graspdata.is_judged(first, graspdata.sim_signature(weak)) and not graspdata.is_judged(first)
+    again = graspdata.judge_file(f, sim.make_scene("barrett", obj), "c", nthread=1)
+    assert graspdata.is_judged(again) and again["success"].all()

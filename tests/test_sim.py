@@ -198,3 +198,32 @@ def test_ramped_closing_mjx_matches_c(q_hold):
     m = sim.evaluate(ramped, None, q_hold, backend="mjx")
     np.testing.assert_array_equal(m.success, c.success)
     assert m.displacement[0] < 0.02 and not m.diverged.any()
+
+
+def _closing_times(cfg: sim.SimConfig, hand="shadowhand", frac=0.6):
+    """Time (s) each hand joint takes to cover frac of its closing path, hand far from the object."""
+    sc = sim.make_scene(hand, OBJ, cfg)
+    h = sc.hand
+    q = np.zeros((1, h.nq), np.float32)
+    q[0, 6:] = 0.5 * (h.q_lower[6:] + h.q_upper[6:])
+    q[0, 0] = 0.5                                   # 0.5 m away: no contact
+    d = sim.closing_directions(sc, None, q)
+    qpos0, _ = sim.initial_state(sc, q, d)
+    tr = sim.rollout_trajectory(sc, q[0])
+    j = np.arange(6, h.nq)
+    path = tr[:sc.cfg.close_steps, j] - qpos0[0, j]
+    total = (q[0, j] - qpos0[0, j]) / (1 - sc.cfg.inner_frac / (sc.cfg.outer_frac + sc.cfg.inner_frac))
+    moving = np.abs(total) > 1e-3
+    done = np.abs(path[:, moving]) >= frac * np.abs(total[moving])
+    return (np.argmax(done, 0) + 1) * sc.cfg.timestep
+
+
+def test_every_joint_closes_at_one_bandwidth():
+    """Inertia-scaled gains: a joint carrying the whole hand closes as fast as a fingertip joint;
+    with one kp for all it lags (the shadowhand closing failure, results/sim.md)."""
+    t = _closing_times(sim.SimConfig())
+    assert t.max() < 1.2 * t.min(), t
+    t_none = _closing_times(dataclasses.replace(sim.SimConfig(), gain_scaling="none"))
+    assert t_none.max() > 1.5 * t_none.min(), t_none
+    with pytest.raises(ValueError, match="gain_scaling"):
+        sim.make_scene(HAND, OBJ, dataclasses.replace(sim.SimConfig(), gain_scaling="per-hand"))

@@ -126,7 +126,8 @@ def _load_all(out: Path):
     return rows
 
 
-METRIC_COLS = ("dist_mm_mean", "coverage", "normal_deg_mean", "thickness_ratio", "size_curv_spearman")
+METRIC_COLS = ("dist_mm_mean", "coverage", "normal_deg_mean", "thickness_ratio", "size_curv_spearman",
+               "size_curv_spearman_vertex")
 
 
 def cmd_quality(args) -> int:

@@ -5,6 +5,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 from scipy.stats import spearmanr
+from trimesh.curvature import discrete_mean_curvature_measure
 
 from mango_jax.gaussians import raster
 from mango_jax.gaussians.fit import Primitives
@@ -28,13 +29,18 @@ def coverage(p: Primitives, points: np.ndarray, k: float = 2.0, chunk: int = 204
     return float(hit.mean())
 
 
-def metrics(p: Primitives, mesh: trimesh.Trimesh, n_samples: int = 5000, seed: int = 1) -> dict:
+def metrics(p: Primitives, mesh: trimesh.Trimesh, n_samples: int = 5000, seed: int = 1,
+            curv_radius: float = 0.05) -> dict:
     """Per-object quality numbers.
 
     dist_mm_mean/_max: centre-to-surface distance (mm). coverage: share of mesh samples within 2 sigma.
     normal_deg_mean/_p95: angle between n_j and the closest face's normal (deg).
     thickness_ratio: median s1 / s3. size_curv_spearman: Spearman correlation between in-plane size
-    sqrt(s2 s3) and the normalised mean curvature of the nearest vertex (negative = smaller where curved).
+    sqrt(s2 s3) and the mean curvature around the primitive (negative = smaller where curved):
+    |integrated mean curvature| in a ball of ``curv_radius`` x the bounding radius around the
+    centre (trimesh), divided by the ball's disc area. size_curv_spearman_vertex: the same with the
+    curvature of the nearest vertex (the selection score's H), which on meshes with few vertices
+    on flat faces (boxes) is a corner's for every primitive.
     """
     _, dist, face = closest_faces(mesh, p.means)
     cosang = np.clip(np.sum(p.normals * mesh.face_normals[face], -1), -1.0, 1.0)
@@ -43,15 +49,21 @@ def metrics(p: Primitives, mesh: trimesh.Trimesh, n_samples: int = 5000, seed: i
     curv = normalise_curvature(vertex_mean_curvature(mesh))
     _, vid = cKDTree(mesh.vertices).query(p.means)
     size = np.sqrt(p.scales[:, 1] * p.scales[:, 2])
-    h = curv[vid]
-    rho = float(spearmanr(size, h).statistic) if np.ptp(h) > 0 and np.ptp(size) > 0 else float("nan")
+    rho_vertex = _spearman(size, curv[vid])
+    r = curv_radius * float(np.linalg.norm(mesh.vertices - mesh.centroid, axis=1).max())
+    h_ball = np.abs(discrete_mean_curvature_measure(mesh, p.means, r)) / (np.pi * r * r)
+    rho = _spearman(size, h_ball)
     return {
         "dist_mm_mean": float(1e3 * dist.mean()), "dist_mm_max": float(1e3 * dist.max()),
         "coverage": coverage(p, pts),
         "normal_deg_mean": float(ang.mean()), "normal_deg_p95": float(np.percentile(ang, 95)),
         "thickness_ratio": float(np.median(p.scales[:, 0] / np.maximum(p.scales[:, 2], 1e-12))),
-        "size_curv_spearman": rho,
+        "size_curv_spearman": rho, "size_curv_spearman_vertex": rho_vertex,
     }
+
+
+def _spearman(a: np.ndarray, b: np.ndarray) -> float:
+    return float(spearmanr(a, b).statistic) if np.ptp(a) > 0 and np.ptp(b) > 0 else float("nan")
 
 
 def disc_polygons(p: Primitives, k: float = 2.0, n_vertices: int = 16) -> np.ndarray:
