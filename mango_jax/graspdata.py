@@ -592,12 +592,13 @@ def run_baseline(hand_names=None, splits=TEST_SPLITS, cfg: BaselineConfig = Base
                 for s in cfg.seeds]
         return np.repeat(np.asarray(cfg.seeds, np.int64), cfg.n_per_object), jax.numpy.concatenate(keys)
 
+    sig = sim_signature()
     for hn in hand_names or seen_hands():
         names, paths, outs = [], [], []
         for split in splits:
             for o in assets.split_objects(split)[:objects_limit]:
                 done = cache / hn / split / f"{o}.json"
-                if not (done.is_file() and json.loads(done.read_text()).get("sim_config") == sim_signature()):
+                if not (done.is_file() and json.loads(done.read_text()).get("sim_config") == sig):
                     names.append(o)
                     paths.append(Path(cand) / hn / split / f"{o}.npz")
                     outs.append(cache / hn / split / f"{o}.json")
@@ -640,14 +641,14 @@ def run_baseline(hand_names=None, splits=TEST_SPLITS, cfg: BaselineConfig = Base
 
 def baseline_table(cache: Path = BASELINE_CACHE, hand_names=None, splits=TEST_SPLITS) -> dict:
     """Per (hand, split): success mean/std over seeds (%), diversity (rad), penetration (mm)."""
-    out = {}
+    out, sig = {}, sim_signature()
     for hn in hand_names or seen_hands():
         for split in splits:
             files = sorted((cache / hn / split).glob("*.json"))
             if not files:
                 continue
             rs = [r for r in (json.loads(f.read_text()) for f in files)
-                  if r.get("sim_config") == sim_signature()]   # stale labels are not results
+                  if r.get("sim_config") == sig]   # stale labels are not results
             if not rs:
                 continue
             per_seed = np.array([r["success"] for r in rs]).mean(0)  # mean over objects
