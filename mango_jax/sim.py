@@ -433,7 +433,7 @@ def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
 
     cfg, mx = scene.cfg, scene.mjx_model
     ob = scene.obj_body
-    force = jnp.asarray(PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, jnp.float32)
+    force = jnp.asarray(PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, mx.qpos0.dtype)
     forces = jnp.concatenate([jnp.zeros((1, 3)), force])                          # [7, 3]
     closing = jnp.arange(7) == 0
     steps = np.array([cfg.close_steps] + [cfg.push_steps] * 6)
@@ -481,6 +481,7 @@ def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
 def _run_mjx(scene: Scene, qpos0, ctrl, qpen):
     import jax.numpy as jnp
     B, chunk = len(qpos0), min(scene.cfg.chunk, len(qpos0))
+    dt = scene.mjx_model.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
     out = []
     for s in range(0, B, chunk):
         sl = slice(s, s + chunk)
@@ -488,8 +489,7 @@ def _run_mjx(scene: Scene, qpos0, ctrl, qpen):
         pad = chunk - len(a)
         if pad:   # pad the last chunk so one compiled function serves every chunk
             a, b, c = (np.concatenate([x, np.repeat(x[-1:], pad, 0)]) for x in (a, b, c))
-        r = scene._jit["rollout"](jnp.asarray(a, jnp.float32), jnp.asarray(b, jnp.float32),
-                                  jnp.asarray(c, jnp.float32))
+        r = scene._jit["rollout"](*(jnp.asarray(x, dt) for x in (a, b, c)))
         out.append({k: np.asarray(v)[:chunk - pad] for k, v in r.items()})
     return {k: np.concatenate([o[k] for o in out]) for k in out[0]}
 
