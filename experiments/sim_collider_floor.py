@@ -26,17 +26,22 @@ from mango_jax import sim  # noqa: E402
 PAIRS = [("barrett", "contactdb+cube_medium", 3), ("allegro", "ycb+mustard_bottle", 3)]
 
 
-def _set_geoms(field, value):
+def _set_geoms(field, value, col=None):
+    """An in-place change of a per-geom model field (or its column col) on every geom."""
     def f(m):
-        getattr(m, field)[..., 0 if field == "geom_solref" else slice(None)] = value
+        a = getattr(m, field)
+        if col is None:
+            a[:] = value
+        else:
+            a[:, col] = value
     return f
 
 
 # name: (SimConfig overrides, optional in-place change of the compiled model)
 VARIANTS = {
     "default": ({}, None),
-    "solref 0.01": ({}, _set_geoms("geom_solref", 0.01)),
-    "solref 0.04": ({}, _set_geoms("geom_solref", 0.04)),
+    "solref 0.01": ({}, _set_geoms("geom_solref", 0.01, 0)),
+    "solref 0.04": ({}, _set_geoms("geom_solref", 0.04, 0)),
     "margin 1 mm": ({}, _set_geoms("geom_margin", 0.001)),
     "10 iterations": ({"iterations": 10, "ls_iterations": 20}, None),
     "2.5 ms step": ({"timestep": 0.0025}, None),
