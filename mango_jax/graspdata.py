@@ -378,7 +378,7 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
                     continue
                 need.append(o)
             if not need:
-                break
+                continue        # pairs may be at a later round (e.g. judged elsewhere)
             paths = [candidate_path(cand, hn, o, rnd) for o in need]
             bar = tqdm(total=len(need), desc=f"{hn} round {rnd}", unit="pair")
             if phase != "judge":

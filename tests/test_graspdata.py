@@ -54,6 +54,10 @@ def test_pipeline_synth_then_judge_resumes_and_keeps_only_successes(tmp_path):
         ok = z["q"][z["success"]]
         for q in p["q"]:
             assert np.any(np.all(np.isclose(ok, q), axis=1))
+    # round 0 judged (here or on another host): a later synth run starts round 1 of short pairs
+    more = dataclasses.replace(cfg, max_rounds=2, min_per_pair=4)
+    graspdata.make_data(["barrett"], OBJS, more, out, backend="c", cand=cand, phase="synth", nthread=1)
+    assert all(graspdata.candidate_path(cand, "barrett", o, 1).is_file() for o in OBJS)
 
 
 def test_batched_over_objects_matches_one_object_calls():
@@ -104,7 +108,8 @@ def test_committed_contact_prior(name):
     w = robot_encoder.contact_weights(c, k)
     assert np.isclose(w.mean(), 1.0, atol=1e-5) and w.min() > 0
     # Synthesised grasps touch with the finger links: their keypoints score above the root body's.
-    root = np.asarray(hand.keypoints.body) == 1          # body 1: the hand's root link
+    body = np.asarray(hand.keypoints.body)
+    root = body == body.min()       # MuJoCo numbers parents first: the root-most link with keypoints
     assert root.any() and c[~root].mean() > c[root].mean()
 
 
