@@ -19,7 +19,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import io
+import itertools
 import json
+import math
 import sys
 import time
 import zlib
@@ -48,7 +50,7 @@ class DataConfig:
     """Training-set generation. Duplicate thresholds: two grasps are near-duplicates when the
     wrists are within ``dup_trans`` m and ``dup_rot`` rad and every joint within ``dup_joint`` rad."""
     n_candidates: int = 256            # synthesised per round and pair
-    max_rounds: int = 4                # rounds per pair until min_per_pair successes
+    max_rounds: int = 16               # rounds per pair until min_per_pair successes
     min_per_pair: int = 100
     max_per_pair: int = 150            # kept per pair (lowest energy first, duplicates dropped)
     objects_per_call: int = 16         # objects synthesised together in one accelerator call
@@ -187,8 +189,9 @@ def synth_objects(hand, names: list[str], keys_of, paths: list[Path], synth_cfg,
                   objects_per_call: int, on_written=None, deadline: float | None = None) -> bool:
     """Synthesise candidates for several objects per accelerator call and write one file each.
 
-    names: objects (those whose path exists are skipped); keys_of(name) -> (seed [] or [B], keys [B]);
-    paths[i]: the candidate file of names[i]; fn: ``make_synth_fn(hand, cfg, over_objects=True)``.
+    names: objects, repeats allowed (jobs whose path exists are skipped); keys_of(i) -> (seed []
+    or [B], keys [B]) of job i; paths[i]: the candidate file of job i; fn: ``make_synth_fn(hand,
+    cfg, over_objects=True)``.
     The last chunk is padded with repeats so every call has the same shape (one compile).
     on_written(i) is called after file i is written (the caller judges it meanwhile).
     Returns False when the deadline (time.time() value) stopped it early.
@@ -200,9 +203,12 @@ def synth_objects(hand, names: list[str], keys_of, paths: list[Path], synth_cfg,
     def dispatch(idx):
         # JAX dispatch is asynchronous: the host builds the next chunk's geometry meanwhile.
         pad = idx + [idx[-1]] * (objects_per_call - len(idx))
-        ogs = [object_geometry(names[i], synth_cfg)[1] for i in pad[:len(idx)]]
-        ogs += [ogs[-1]] * (objects_per_call - len(idx))
-        seeds_keys = [keys_of(names[i]) for i in pad]
+        geo = {}                # one SDF grid per object, however many of its rounds are here
+        for i in idx:
+            if names[i] not in geo:
+                geo[names[i]] = object_geometry(names[i], synth_cfg)[1]
+        ogs = [geo[names[i]] for i in pad]
+        seeds_keys = [keys_of(i) for i in pad]
         keys = jax.numpy.stack([k for _, k in seeds_keys])
         return idx, seeds_keys, time.time(), fn(hand.mjx_model, hg, synth_lib.stack_objects(ogs), keys)
 
@@ -265,6 +271,19 @@ def _judged_rounds(cand: Path, hand: str, obj: str) -> list[dict]:
         out.append(z)
         r += 1
     return out
+
+
+def rounds_ahead(n_ok: int, n_judged_rounds: int, cfg: DataConfig) -> int:
+    """Rounds to synthesise now for a pair with n_ok successes in n_judged_rounds judged rounds:
+    as many as its success rate so far says it needs to reach ``min_per_pair`` (at least one,
+    at most the rounds left). Synthesising them in one go, instead of one round per
+    synthesise-judge trip, matters on hosts where the accelerator and the judge are apart.
+    Round seeds depend only on (hand, object, round), so the candidates are the same either way."""
+    left = cfg.max_rounds - n_judged_rounds
+    if n_judged_rounds == 0 or left <= 0:
+        return min(1, max(left, 0))
+    rate = max(n_ok, 1) / (n_judged_rounds * cfg.n_candidates)   # >= 1 success: no division by 0
+    return int(np.clip(math.ceil((cfg.min_per_pair - n_ok) / (rate * cfg.n_candidates)), 1, left))
 
 
 def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path) -> dict:
@@ -343,6 +362,7 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
 
     Round r synthesises ``n_candidates`` per pair still short of ``min_per_pair`` successes
     (``objects_per_call`` objects per accelerator call) into ``cand/<hand>/<obj>.r<r>.npz``,
+    together with the further rounds its success rate says it needs (``rounds_ahead``),
     judges them with the simulation test, and after the last round every pair's diverse
     successes go to ``out/<hand>/<obj>.npz``. Every file is written atomically and existing
     ones are reused, so an interrupted run resumes. phase: 'synth' (candidates only, e.g. on
@@ -368,38 +388,40 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
         judge = _Judge(hand, backend, cfg.prefilter_dist, nthread)
         n_ok = {o: 0 for o in pending}
         for rnd in range(cfg.max_rounds):
-            need = []
-            for o in pending:
+            jobs = []           # (object, round): this round of every short pair, and the
+            for o in pending:   # rounds ahead its success rate so far says it will need
                 judged = _judged_rounds(cand, hn, o)
                 n_ok[o] = sum(int(z["success"].sum()) for z in judged)
                 if len(judged) != rnd or n_ok[o] >= cfg.min_per_pair:
                     continue        # done with this round, enough successes, or unjudged
-                if phase == "judge" and not candidate_path(cand, hn, o, rnd).is_file():
-                    continue
-                need.append(o)
-            if not need:
+                rs = range(rnd, rnd + rounds_ahead(n_ok[o], rnd, cfg))
+                if phase == "judge":    # every round synthesised so far, in order
+                    rs = list(itertools.takewhile(lambda r: candidate_path(cand, hn, o, r).is_file(),
+                                                  range(rnd, cfg.max_rounds)))
+                jobs += [(o, r) for r in rs]
+            if not jobs:
                 continue        # pairs may be at a later round (e.g. judged elsewhere)
-            paths = [candidate_path(cand, hn, o, rnd) for o in need]
-            bar = tqdm(total=len(need), desc=f"{hn} round {rnd}", unit="pair")
+            names = [o for o, _ in jobs]
+            paths = [candidate_path(cand, hn, o, r) for o, r in jobs]
+            bar = tqdm(total=len(jobs), desc=f"{hn} round {rnd}", unit="file")
             if phase != "judge":
                 if hg is None:
                     hg = synth_lib.hand_geometry(hand, cfg.synth)
                     fn = synth_lib.make_synth_fn(hand, cfg.synth, over_objects=True)
-                def keys_of(o, r=rnd):
-                    sd = stable_seed(cfg.seed, hn, o, r)
+                def keys_of(i):
+                    sd = stable_seed(cfg.seed, hn, *jobs[i])
                     return sd, jax.random.split(jax.random.key(sd), cfg.n_candidates)
-                on_written = ((lambda i: judge.submit(need[i], paths[i])) if phase == "all"
+                on_written = ((lambda i: judge.submit(names[i], paths[i])) if phase == "all"
                               else (lambda i: bar.update()))
                 for i, pth in enumerate(paths):   # already synthesised: judge now
                     if pth.is_file() and phase == "all":
-                        judge.submit(need[i], pth)
-                finished = synth_objects(hand, need, keys_of, paths, cfg.synth, fn, hg,
+                        judge.submit(names[i], pth)
+                finished = synth_objects(hand, names, keys_of, paths, cfg.synth, fn, hg,
                                          cfg.objects_per_call, on_written, deadline)
             else:
                 for i, pth in enumerate(paths):
-                    if pth.is_file():
-                        judge.submit(need[i], pth)
-                finished = all(p.is_file() for p in paths)
+                    judge.submit(names[i], pth)
+                finished = True
             for o, z in judge.results():
                 n_ok[o] = sum(int(zz["success"].sum()) for zz in _judged_rounds(cand, hn, o))
                 bar.update()
@@ -630,8 +652,8 @@ def run_baseline(hand_names=None, splits=TEST_SPLITS, cfg: BaselineConfig = Base
         if phase != "judge":
             hg = synth_lib.hand_geometry(hand, cfg.synth)
             fn = synth_lib.make_synth_fn(hand, cfg.synth, over_objects=True)
-            finished = synth_objects(hand, names, keys_of, paths, cfg.synth, fn, hg,
-                                     objects_per_call, submit, deadline)
+            finished = synth_objects(hand, names, lambda i: keys_of(names[i]), paths, cfg.synth,
+                                     fn, hg, objects_per_call, submit, deadline)
         collect()
         bar.close()
         if not finished:

@@ -54,10 +54,28 @@ def test_pipeline_synth_then_judge_resumes_and_keeps_only_successes(tmp_path):
         ok = z["q"][z["success"]]
         for q in p["q"]:
             assert np.any(np.all(np.isclose(ok, q), axis=1))
-    # round 0 judged (here or on another host): a later synth run starts round 1 of short pairs
-    more = dataclasses.replace(cfg, max_rounds=2, min_per_pair=4)
+    # Round 0 judged (here or on another host): one later synth run makes every round the short
+    # pairs' success rate asks for (here all that are left: 3 candidates cannot give 100).
+    more = dataclasses.replace(cfg, max_rounds=4, min_per_pair=100)
     graspdata.make_data(["barrett"], OBJS, more, out, backend="c", cand=cand, phase="synth", nthread=1)
-    assert all(graspdata.candidate_path(cand, "barrett", o, 1).is_file() for o in OBJS)
+    assert all(graspdata.candidate_path(cand, "barrett", o, r).is_file() for o in OBJS for r in (1, 2, 3))
+    assert not any(graspdata.candidate_path(cand, "barrett", o, 4).is_file() for o in OBJS)
+    graspdata.make_data(["barrett"], OBJS, more, out, backend="c", cand=cand, phase="judge", nthread=1)
+    for o in OBJS:
+        st = json.loads(str(np.load(graspdata.pair_path(out, "barrett", o))["stats"]))
+        assert st["rounds"] == 4 and st["n_candidates"] == 12
+        seeds = {int(np.load(graspdata.candidate_path(cand, "barrett", o, r))["seed"][0]) for r in range(4)}
+        assert len(seeds) == 4                  # every round its own seed
+
+
+def test_rounds_ahead_follows_the_success_rate():
+    cfg = graspdata.DataConfig(n_candidates=256, min_per_pair=100, max_rounds=16)
+    assert graspdata.rounds_ahead(0, 0, cfg) == 1       # nothing judged: no rate to go by
+    assert graspdata.rounds_ahead(7, 1, cfg) == 14      # 93 more at 7 per round
+    assert graspdata.rounds_ahead(60, 1, cfg) == 1
+    assert graspdata.rounds_ahead(90, 2, cfg) == 1
+    assert graspdata.rounds_ahead(0, 1, cfg) == 15      # nothing held yet: all rounds left
+    assert graspdata.rounds_ahead(20, 16, cfg) == 0
 
 
 def test_batched_over_objects_matches_one_object_calls():
