@@ -401,6 +401,7 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
                 jobs += [(o, r) for r in rs]
             if not jobs:
                 continue        # pairs may be at a later round (e.g. judged elsewhere)
+            jobs.sort(key=lambda j: j[1])   # round by round: a time limit cuts the far rounds
             names = [o for o, _ in jobs]
             paths = [candidate_path(cand, hn, o, r) for o, r in jobs]
             bar = tqdm(total=len(jobs), desc=f"{hn} round {rnd}", unit="file")
