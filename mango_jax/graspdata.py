@@ -394,10 +394,11 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
                 n_ok[o] = sum(int(z["success"].sum()) for z in judged)
                 if len(judged) != rnd or n_ok[o] >= cfg.min_per_pair:
                     continue        # done with this round, enough successes, or unjudged
-                rs = range(rnd, rnd + rounds_ahead(n_ok[o], rnd, cfg))
                 if phase == "judge":    # every round synthesised so far, in order
                     rs = list(itertools.takewhile(lambda r: candidate_path(cand, hn, o, r).is_file(),
                                                   range(rnd, cfg.max_rounds)))
+                else:
+                    rs = range(rnd, rnd + rounds_ahead(n_ok[o], rnd, cfg))
                 jobs += [(o, r) for r in rs]
             if not jobs:
                 continue        # pairs may be at a later round (e.g. judged elsewhere)
