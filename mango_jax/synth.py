@@ -236,7 +236,9 @@ class HandGeometry:
     primitives in body frames; prim_points [Gh,S,3] points on each primitive's surface in its
     body frame (S = n_primitive_points, may be 0); spen_thr [K,K] per-pair self-penetration margin (0 = ignored);
     palm_point [3], approach [3] (unit) in the root body frame; q_open [Q], q_mid [Q];
-    q_lower [Q], q_upper [Q] joint limits (wrist entries unbounded).
+    q_lower [Q], q_upper [Q] joint limits (wrist entries unbounded); type_groups (static) the
+    primitive indices of each geom type present, ((type, (i, ...)), ...), so the energy evaluates
+    only the distance function each primitive needs.
     """
     candidates: jax.Array
     cand_body: jax.Array
@@ -253,6 +255,7 @@ class HandGeometry:
     q_mid: jax.Array
     q_lower: jax.Array
     q_upper: jax.Array
+    type_groups: tuple = struct.field(pytree_node=False, default=())
 
 
 def _keypoints_at(model: mujoco.MjModel, hand, q: np.ndarray):
@@ -341,7 +344,9 @@ def hand_geometry(hand, cfg: SynthConfig = SynthConfig()) -> HandGeometry:
                                                           mats, cfg.n_primitive_points)),
                         spen_thr=f32(thr),
                         palm_point=f32(palm_point), approach=f32(approach), q_open=f32(q_open),
-                        q_mid=f32(q_mid), q_lower=f32(hand.q_lower), q_upper=f32(hand.q_upper))
+                        q_mid=f32(q_mid), q_lower=f32(hand.q_lower), q_upper=f32(hand.q_upper),
+                        type_groups=tuple((int(t), tuple(np.nonzero(types == t)[0].tolist()))
+                                          for t in np.unique(types)))
 
 
 def _primitive_points(types, sizes, pos, mats, n: int) -> np.ndarray:
@@ -374,16 +379,29 @@ def _quat_to_mat(q: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- energies
 
 def _primitive_sdf(gtype, size, p):
-    """Signed distance of local points p [P,3] to one primitive (MuJoCo size convention)."""
-    sphere = _norm(p) - size[0]
-    z = jnp.clip(p[:, 2], -size[1], size[1])
-    capsule = _norm(p - jnp.stack([0 * z, 0 * z, z], -1)) - size[0]
-    rad = jnp.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2 + 1e-12)
-    dc = jnp.stack([rad - size[0], jnp.abs(p[:, 2]) - size[1]], -1)
-    cylinder = _norm(jnp.maximum(dc, 0.0)) + jnp.minimum(dc.max(-1), 0.0)
+    """Signed distance of local points p [P,3] to one primitive (MuJoCo size convention);
+    gtype may be traced (all four distances are evaluated) or a Python int (only its own)."""
+    if isinstance(gtype, int):
+        return _typed_sdf(gtype, size, p)
+    return jnp.select([gtype == t for t in (_SPHERE, _CAPSULE, _CYLINDER)],
+                      [_typed_sdf(t, size, p) for t in (_SPHERE, _CAPSULE, _CYLINDER)],
+                      _typed_sdf(_BOX, size, p))
+
+
+def _typed_sdf(gtype: int, size, p):
+    """Signed distance of points p [..., P, 3] to primitives of static type gtype with sizes
+    [..., 1, 3] (or one primitive: p [P,3], size [3]) -> [..., P]."""
+    if gtype == _SPHERE:
+        return _norm(p) - size[..., 0]
+    if gtype == _CAPSULE:
+        z = jnp.clip(p[..., 2], -size[..., 1], size[..., 1])
+        return _norm(p - jnp.stack([0 * z, 0 * z, z], -1)) - size[..., 0]
+    if gtype == _CYLINDER:
+        rad = jnp.sqrt(p[..., 0] ** 2 + p[..., 1] ** 2 + 1e-12)
+        dc = jnp.stack([rad - size[..., 0], jnp.abs(p[..., 2]) - size[..., 1]], -1)
+        return _norm(jnp.maximum(dc, 0.0)) + jnp.minimum(dc.max(-1), 0.0)
     db = jnp.abs(p) - size
-    box = _norm(jnp.maximum(db, 0.0)) + jnp.minimum(db.max(-1), 0.0)
-    return jnp.select([gtype == _SPHERE, gtype == _CAPSULE, gtype == _CYLINDER], [sphere, capsule, cylinder], box)
+    return _norm(jnp.maximum(db, 0.0)) + jnp.minimum(db.max(-1), 0.0)
 
 
 def force_closure(x: jax.Array, n: jax.Array) -> jax.Array:
@@ -408,7 +426,11 @@ def energy_terms(model, kp: kinematics.Keypoints, hg: HandGeometry, og: ObjectGe
     gr = jnp.einsum("gij,gjk->gik", xmat[hg.geom_body], hg.geom_mat)        # [Gh,3,3]
     gp = xpos[hg.geom_body] + jnp.einsum("gij,gj->gi", xmat[hg.geom_body], hg.geom_pos)
     local = jnp.einsum("gji,gpj->gpi", gr, og.points[None] - gp[:, None])  # [Gh,P,3]
-    d_geom = jax.vmap(_primitive_sdf)(hg.geom_type, hg.geom_size, local)   # [Gh,P]
+    if hg.type_groups:   # static: one distance function per type present, not all four per geom
+        d_geom = jnp.concatenate([_typed_sdf(t, hg.geom_size[np.asarray(i)][:, None], local[np.asarray(i)]).ravel()
+                                  for t, i in hg.type_groups])
+    else:
+        d_geom = jax.vmap(_primitive_sdf)(hg.geom_type, hg.geom_size, local).ravel()
     pen_obj = jnp.sum(jax.nn.relu(-d_geom))
     d_kp = sdf(og, pts)
     pen_kp = jnp.sum(jax.nn.relu(-d_kp))

@@ -137,6 +137,20 @@ def test_primitive_points_lie_on_the_collision_primitives():
     assert synth.hand_geometry(hand, CFG).prim_points.shape[1] == 0
 
 
+def test_typed_primitive_distances_match_the_per_geom_path():
+    # The energy evaluates one distance function per geom type; it must equal the traced select.
+    hand = hands.load_hand("shadowhand")      # capsules, cylinders and boxes
+    hg = synth.hand_geometry(hand, CFG)
+    assert {t for t, _ in hg.type_groups} == set(np.asarray(hg.geom_type).tolist())
+    p = jax.random.uniform(jax.random.key(3), (len(hg.geom_type), 64, 3), minval=-0.03, maxval=0.03)
+    ref = jax.vmap(synth._primitive_sdf)(hg.geom_type, hg.geom_size, p)
+    for t, i in hg.type_groups:
+        i = np.asarray(i)
+        d = synth._typed_sdf(t, hg.geom_size[i][:, None], p[i])
+        np.testing.assert_allclose(np.asarray(d), np.asarray(ref[i]), atol=1e-6)
+    assert float((ref < 0).mean()) > 0.01     # some points fall inside, so both signs are tested
+
+
 def test_distinct_link_contacts_are_sampled_and_kept():
     hand = hands.load_hand("shadowhand")      # 17 of its candidates share the palm link
     hg = synth.hand_geometry(hand, CFG)
