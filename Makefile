@@ -66,6 +66,7 @@ bench: $(STAMP)
 	$(BIN)/python experiments/bench_fk.py
 	$(BIN)/python experiments/bench_sim.py --object contactdb+cube_medium --batches 1024,4096 --out runs/bench_sim.json
 	$(BIN)/python experiments/bench_gaussians.py --n 4 --batch 0 --json runs/bench_gaussians.json
+	$(BIN)/python experiments/bench_synth.py --out runs/bench_synth.json
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache
