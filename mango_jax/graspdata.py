@@ -450,18 +450,21 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
 
 
 def load_grasps(hand: str, out: Path = GRASPS_DIR) -> dict:
-    """All stored grasps of a hand: dict(q [N,Q], object [N] names, ...) and per-pair stats."""
+    """All stored grasps of a hand: dict(q [N,Q], object [N] names, penetration [N] (m, the
+    simulation test's deepest hand-object penetration at q)) and per-pair stats."""
     files = sorted((Path(out) / hand).glob("*.npz"))
     if not files:
         raise FileNotFoundError(f"no grasps of hand {hand!r} under {out}; run "
                                 "`python -m mango_jax.graspdata data`")
-    qs, objs, stats = [], [], []
+    qs, objs, pen, stats = [], [], [], []
     for f in files:
         z = np.load(f)
         qs.append(z["q"])
+        pen.append(z["penetration"])
         objs += [str(z["object"])] * len(z["q"])
         stats.append(json.loads(str(z["stats"])))
-    return dict(q=np.concatenate(qs), object=np.asarray(objs), stats=stats)
+    return dict(q=np.concatenate(qs), object=np.asarray(objs), penetration=np.concatenate(pen),
+                stats=stats)
 
 
 # ----------------------------------------------------------------------------- priors
@@ -695,14 +698,15 @@ def write_report(path: Path = REPORT, grasps_dir: Path = GRASPS_DIR, cache: Path
              "Written by `python -m mango_jax.graspdata report` from the stored files.", ""]
     lines += ["## Training grasp set (cmap.train, seen hands)", "",
               "| hand | pairs | candidates | sim success before filtering | near-duplicates dropped "
-              "| kept | min kept per pair | pairs with >= 80 kept | diversity (rad) | synth s | sim s |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| kept | min kept per pair | pairs with >= 80 kept | diversity (rad) "
+              "| sim penetration at q, mean / p95 (mm) | synth s | sim s |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     total = 0
     for hn in hands_:
         try:
             g = load_grasps(hn, grasps_dir)
         except FileNotFoundError:
-            lines.append(f"| {hn} | 0 | - | - | - | - | - | - | - | - | - |")
+            lines.append(f"| {hn} | 0 | - | - | - | - | - | - | - | - | - | - |")
             continue
         st = g["stats"]
         nc = sum(s["n_candidates"] for s in st)
@@ -711,7 +715,8 @@ def write_report(path: Path = REPORT, grasps_dir: Path = GRASPS_DIR, cache: Path
         lines.append(f"| {hn} | {len(st)} | {nc} | {100 * ns / max(nc, 1):.1f}% | "
                      f"{sum(s['n_duplicates'] for s in st)} | {len(g['q'])} | "
                      f"{min(s['n_kept'] for s in st)} | {sum(s['n_kept'] >= 80 for s in st)} | "
-                     f"{joint_diversity(g['q']):.3f} | "
+                     f"{joint_diversity(g['q']):.3f} | {1e3 * np.nanmean(g['penetration']):.2f} / "
+                     f"{1e3 * np.nanpercentile(g['penetration'], 95):.1f} | "
                      f"{sum(s['synth_seconds'] for s in st):.0f} | {sum(s['sim_seconds'] for s in st):.0f} |")
     n_train = len(assets.split_objects(TRAIN_SPLIT))
     lines += ["", f"Total grasps kept: {total} (target >= 14,000, >= 80 per pair; {len(hands_)} hands x "
