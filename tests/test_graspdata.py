@@ -112,6 +112,13 @@ def test_committed_grasp_set_is_consistent_and_resimulates():
             checked.add(hand_name)
             r = sim.evaluate(hand, obj, z["q"][:4], backend="c", nthread=2)
             assert r.success.sum() >= 3, (f, r.summary())
+        # The set's targets: >= 80 per pair, no near-duplicates left, metadata with every grasp.
+        assert len(z["q"]) >= 80, f
+        assert len(graspdata.near_duplicate_keep(z["q"], graspdata.DataConfig())) == len(z["q"]), f
+        assert len(z["seed"]) == len(z["penetration"]) == len(z["q"])
+    pairs = {(f.parent.name, f.stem) for f in _committed_pairs()}
+    assert pairs == {(h, o) for h in seen for o in train}   # every seen hand x train object
+    assert sum(len(np.load(f)["q"]) for f in _committed_pairs()) >= 14_000
 
 
 @pytest.mark.parametrize("name", graspdata.seen_hands())
