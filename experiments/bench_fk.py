@@ -11,7 +11,7 @@ import time
 
 import jax
 
-from mango_jax import hands, kinematics
+from mango_jax import fileio, hands, kinematics
 
 
 def bench(hand, batch: int, repeats: int = 5) -> float:
@@ -41,8 +41,7 @@ def main():
             print(json.dumps(r), flush=True)
             rows.append(r)
     if args.out:
-        with open(args.out, "w") as f:
-            json.dump(rows, f, indent=1)
+        fileio.atomic_write(args.out, json.dumps(rows, indent=1))
 
 
 if __name__ == "__main__":

@@ -11,12 +11,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import time
 
 import jax
 import numpy as np
 
-from mango_jax import graspdata, hands, synth
+from mango_jax import fileio, graspdata, hands, synth
 
 
 def bench(hand, og, hg, cfg, batch: int) -> tuple[float, np.ndarray]:
@@ -52,13 +53,12 @@ def main():
                      geom_types={int(t): len(i) for t, i in hg.type_groups},
                      ms_typed=round(ms["typed"], 3), ms_select=round(ms["select"], 3),
                      same_energy=bool(np.allclose(ms["typed_energy"], ms["select_energy"], rtol=1e-5)),
-                     device=f"{dev.platform}:{dev.device_kind}", host_cores=__import__("os").cpu_count(),
+                     device=f"{dev.platform}:{dev.device_kind}", host_cores=os.cpu_count(),
                      jax=jax.__version__)
             print(json.dumps(r), flush=True)
             rows.append(r)
     if args.out:
-        with open(args.out, "w") as f:
-            json.dump(rows, f, indent=1)
+        fileio.atomic_write(args.out, json.dumps(rows, indent=1))
 
 
 if __name__ == "__main__":
