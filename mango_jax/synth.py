@@ -379,10 +379,8 @@ def _quat_to_mat(q: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------- energies
 
 def _primitive_sdf(gtype, size, p):
-    """Signed distance of local points p [P,3] to one primitive (MuJoCo size convention);
-    gtype may be traced (all four distances are evaluated) or a Python int (only its own)."""
-    if isinstance(gtype, int):
-        return _typed_sdf(gtype, size, p)
+    """Signed distance of local points p [P,3] to one primitive of traced type gtype (MuJoCo size
+    convention): all four distances are evaluated and one is selected."""
     return jnp.select([gtype == t for t in (_SPHERE, _CAPSULE, _CYLINDER)],
                       [_typed_sdf(t, size, p) for t in (_SPHERE, _CAPSULE, _CYLINDER)],
                       _typed_sdf(_BOX, size, p))
