@@ -63,7 +63,10 @@ class PretrainConfig:
     decoder: DecoderConfig = DecoderConfig()
     tau: float = 0.1                 # contrastive temperature (paper)
     alpha: float = 0.1               # contact-weight floor (paper)
-    kin_weight: float = 1.0          # L_pre = L_morph + kin_weight * L_kin (paper: 1)
+    # L_pre = L_morph + kin_weight * L_kin. The paper's sum (1) leaves L_kin's encoder gradient
+    # 200-1500x below L_morph's at a trained state (L_kin is in m^2): 1e3 brings the two
+    # within an order of magnitude (pretrain evaluate reports the ratio).
+    kin_weight: float = 1000.0
     no_kin: bool = False             # ablation: encoder trained without L_kin
     batch_size: int = 32             # pairs per step (all of one hand)
     pair_max_angle: float = 0.0      # 0: q1, q2 independent (paper). > 0 (radians): q2's wrist
@@ -340,18 +343,24 @@ def init_state(key: jax.Array, cfg: PretrainConfig, n_keypoints: int) -> TrainSt
     return jax.device_put(jax.jit(make)(key), jax.devices()[0])
 
 
-def loss_fn(params: dict, batch: PairBatch, cfg: PretrainConfig) -> tuple[jax.Array, dict]:
-    """L_pre on a batch (mean over pairs) and its metrics. Returns (loss [], metrics)."""
+def _terms(params: dict, batch: PairBatch, cfg: PretrainConfig, no_kin: bool):
+    """(L_morph [], L_kin [], phi1, phi2, p1_hat, p2_hat), means over the batch's pairs."""
     enc, dec = networks(cfg)
     b = batch.p1.shape[0]
     phi = enc.apply(params["encoder"], jnp.concatenate([batch.p1, batch.p2], axis=0))
     phi1, phi2 = phi[:b], phi[b:]
     l_morph = morph_loss(phi1, phi2, batch.p1, cfg.tau).mean()
-    phi_d1, phi_d2 = (jax.lax.stop_gradient(phi1), jax.lax.stop_gradient(phi2)) if cfg.no_kin \
+    phi_d1, phi_d2 = (jax.lax.stop_gradient(phi1), jax.lax.stop_gradient(phi2)) if no_kin \
         else (phi1, phi2)
     p2_hat = dec.apply(params["decoder"], phi_d1, batch.code2, batch.palm2)   # D_fk(Phi1, q2)
     p1_hat = dec.apply(params["decoder"], phi_d2, batch.code1, batch.palm1)   # D_fk(Phi2, q1)
     l_kin = kin_loss(p1_hat, batch.p1, p2_hat, batch.p2, batch.weights).mean()
+    return l_morph, l_kin, phi1, phi2, p1_hat, p2_hat
+
+
+def loss_fn(params: dict, batch: PairBatch, cfg: PretrainConfig) -> tuple[jax.Array, dict]:
+    """L_pre on a batch (mean over pairs) and its metrics. Returns (loss [], metrics)."""
+    l_morph, l_kin, phi1, phi2, p1_hat, p2_hat = _terms(params, batch, cfg, cfg.no_kin)
     loss = l_morph + cfg.kin_weight * l_kin
     err = 0.5 * (jnp.linalg.norm(p1_hat - batch.p1, axis=-1).mean()
                  + jnp.linalg.norm(p2_hat - batch.p2, axis=-1).mean())
@@ -381,6 +390,22 @@ def _train_step(state: TrainState, batch: PairBatch, cfg: PretrainConfig):
 def make_train_step(cfg: PretrainConfig) -> Callable[[TrainState, PairBatch], tuple[TrainState, dict]]:
     """Jitted pure step ``(state, batch) -> (state, metrics)``; ``state`` is donated."""
     return functools.partial(_train_step, cfg=model_config(cfg))
+
+
+@functools.partial(jax.jit, static_argnames=("cfg",))
+def term_grad_norms(params: dict, batch: PairBatch, cfg: PretrainConfig) -> dict:
+    """Global norms of the encoder's gradient from each term of L_pre on one batch:
+    ``{'morph': |d L_morph / d theta_E|, 'kin': |d (kin_weight L_kin) / d theta_E|}`` ([] each).
+    Their ratio says whether both terms shape the encoder (the paper's unweighted sum: ~10^3)."""
+    def norm(g):
+        return jnp.sqrt(sum(jnp.sum(jnp.square(x)) for x in jax.tree_util.tree_leaves(g)))
+
+    def term(i):
+        def f(enc_params):
+            out = _terms({**params, "encoder": enc_params}, batch, cfg, no_kin=False)
+            return out[0] if i == 0 else cfg.kin_weight * out[1]
+        return norm(jax.grad(f)(params["encoder"]))
+    return {"morph": term(0), "kin": term(1)}
 
 
 # ------------------------------------------------------------------------------------ loop
@@ -554,12 +579,7 @@ def make_encode_fn(cfg: PretrainConfig) -> Callable[[dict, jax.Array], jax.Array
 
 @functools.partial(jax.jit, static_argnames=("cfg",))
 def _eval_pairs(params: dict, batch: PairBatch, cfg: PretrainConfig) -> dict:
-    enc, dec = networks(cfg)
-    b = batch.p1.shape[0]
-    phi = enc.apply(params["encoder"], jnp.concatenate([batch.p1, batch.p2], axis=0))
-    phi1, phi2 = phi[:b], phi[b:]
-    p2_hat = dec.apply(params["decoder"], phi1, batch.code2, batch.palm2)
-    p1_hat = dec.apply(params["decoder"], phi2, batch.code1, batch.palm1)
+    _, _, phi1, phi2, p1_hat, p2_hat = _terms(params, batch, cfg, no_kin=False)
     err = 0.5 * (jnp.linalg.norm(p1_hat - batch.p1, axis=-1)
                  + jnp.linalg.norm(p2_hat - batch.p2, axis=-1))
     return dict(ranks=match_ranks(phi1, phi2), err=err,
@@ -596,21 +616,24 @@ def evaluate(params: dict, cfg: PretrainConfig, hand_names: list[str] | None = N
         sampler = make_sampler(hands.load_hand(name), data_cfg, batch_size=n_pairs)
         batch = sampler(jax.random.fold_in(jax.random.key(seed), i))
         r = jax.device_get(f(params, batch))
+        gn = jax.device_get(term_grad_norms(params, batch, model_config(cfg)))
         out[name] = dict(top1=float(np.mean(r["ranks"] == 1)), mean_rank=float(np.mean(r["ranks"])),
                          recon_mm=1e3 * float(np.mean(r["err"])), l_kin=float(np.mean(r["l_kin"])),
                          l_morph=float(np.mean(r["l_morph"])), K=int(r["ranks"].shape[-1]),
-                         pairs=n_pairs, pair_max_angle=pair_max_angle)
+                         pairs=n_pairs, pair_max_angle=pair_max_angle,
+                         grad_morph=float(gn["morph"]), grad_kin=float(gn["kin"]),
+                         grad_ratio=float(gn["morph"] / max(float(gn["kin"]), 1e-30)))
     return out
 
 
 def format_table(results: dict[str, dict[str, dict]]) -> str:
     """Markdown table of {run: {hand: metrics}}."""
-    lines = ["| run | hand | top-1 match | mean rank (of K) | recon error (mm) |",
-             "| --- | --- | --- | --- | --- |"]
+    lines = ["| run | hand | top-1 match | mean rank (of K) | recon error (mm) "
+             "| grad-norm ratio morph/kin |", "| --- | --- | --- | --- | --- | --- |"]
     for run, per_hand in results.items():
         for hand, m in per_hand.items():
             lines.append(f"| {run} | {hand} | {m['top1']:.3f} | {m['mean_rank']:.2f} (of {m['K']}) "
-                         f"| {m['recon_mm']:.2f} |")
+                         f"| {m['recon_mm']:.2f} | {m.get('grad_ratio', float('nan')):.3g} |")
     return "\n".join(lines)
 
 
