@@ -5,10 +5,10 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OBJECT ?= contactdb+cylinder_small
 
-.PHONY: help install test demo assets hands objects gaussians sim pretrain data baseline bench clean
+.PHONY: help install test demo assets hands objects gaussians sim pretrain train data baseline bench clean
 
 help:
-	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | data | bench"
+	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | train | data | bench"
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -52,6 +52,12 @@ pretrain: $(STAMP)
 	$(BIN)/python -m mango_jax pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin
 	$(BIN)/python -m mango_jax pretrain export --workdir runs/pretrain --out mango_jax/data/robot_encoder.msgpack
 	$(BIN)/python -m mango_jax pretrain export --workdir runs/pretrain_nokin --out mango_jax/data/robot_encoder_nokin.msgpack
+
+# The interaction-field model on the committed grasp set (paper defaults), exported as the release.
+TRAIN_ARGS ?=
+train: $(STAMP)
+	$(BIN)/python -m mango_jax train --workdir runs/field $(TRAIN_ARGS)
+	$(BIN)/python -m mango_jax train export --workdir runs/field --out mango_jax/data/field_model.msgpack
 
 data: $(STAMP)
 	$(BIN)/python -m mango_jax data data

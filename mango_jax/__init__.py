@@ -1,24 +1,59 @@
 """mango-jax: cross-embodiment dexterous grasp synthesis (MANGO-Grasp) in JAX/MJX.
 
-Public modules, one per stage (imported on first use so ``import mango_jax`` stays cheap):
+The public API (imported on first use, so ``import mango_jax`` stays cheap)::
 
-* ``assets``      where hand URDFs and object meshes live; ``make assets`` downloads them
-* ``hands``       URDF -> MJCF conversion, keypoints, ``load_hand``
-* ``kinematics``  MJX forward kinematics and keypoints P_e(q) (jit/vmap)
-* ``objects``     object meshes: repair, samples, mass, convex decomposition
-* ``gaussians``   geometry-oriented 3D Gaussian primitives
-* ``sim``         the grasp simulation test (batched MJX, MuJoCo C reference)
-* ``robot_encoder`` / ``pretrain``  morpho-kinematic keypoint descriptors
-* ``synth`` / ``graspdata``  optimisation-based grasp synthesis and the training grasp set
+    hand = mango_jax.load_hand("allegro")             # a converted hand (name or folder)
+    hm = mango_jax.hand_model(hand)                    # its device pytree (HandModel)
+    obj = mango_jax.load_object("ycb+banana")          # a mesh (benchmark name or path)
+    prims = mango_jax.load_primitives("ycb+banana")    # its G Gaussians as a PrimitiveSet
+    p = mango_jax.keypoints(hm, q)                     # P_e(q): q [..., Q] -> [..., N, 3]
+    m = mango_jax.field(p, prims)                      # Mahalanobis field [N, G]
+    q0 = mango_jax.initial_q(key, hm, prims)           # pre-grasp [Q]
+    fm = mango_jax.load_field_model()                  # the released field model
+    m_hat = mango_jax.predict_field(fm, hm, prims, q0, z)   # predicted field [N, G]
+    res = mango_jax.simulate(hand, obj, q)             # the grasp simulation test
+    prims = mango_jax.fit_gaussians(mango_jax.gaussians.load_mesh(path), cfg)  # fit primitives
+
+Stage modules stay reachable as attributes: ``assets``, ``hands``, ``kinematics``, ``objects``,
+``gaussians``, ``sim``, ``robot_encoder``, ``pretrain``, ``synth``, ``graspdata``, ``fields``,
+``handmodel``, ``nets``, ``dataset``, ``train``.
 """
 import importlib
 
 __version__ = "0.1.0"
-__all__ = ["assets", "hands", "kinematics", "objects", "gaussians", "sim", "robot_encoder",
-           "pretrain", "synth", "graspdata"]
+
+_MODULES = ["assets", "hands", "kinematics", "objects", "gaussians", "sim", "robot_encoder",
+            "pretrain", "synth", "graspdata", "fields", "handmodel", "nets", "dataset", "train",
+            "config", "api"]
+# public name -> (module, attribute)
+_API = {
+    "load_hand": ("hands", "load_hand"),
+    "hand_model": ("handmodel", "hand_model"),
+    "HandModel": ("handmodel", "HandModel"),
+    "load_object": ("objects", "load_object"),
+    "load_primitives": ("api", "load_primitives"),
+    "PrimitiveSet": ("fields", "PrimitiveSet"),
+    "keypoints": ("api", "keypoints"),
+    "field": ("fields", "field"),
+    "initial_q": ("handmodel", "initial_q"),
+    "fit_gaussians": ("gaussians", "fit_mesh"),
+    "simulate": ("sim", "evaluate"),
+    "make_scene": ("sim", "make_scene"),
+    "baseline_synthesize": ("synth", "synthesize"),
+    "load_field_model": ("train.field", "load_release"),
+    "predict_field": ("train.field", "predict_field"),
+}
+__all__ = sorted(_API)
 
 
 def __getattr__(name):
-    if name in __all__:
+    if name in _API:
+        mod, attr = _API[name]
+        return getattr(importlib.import_module(f"{__name__}.{mod}"), attr)
+    if name in _MODULES:
         return importlib.import_module(f"{__name__}.{name}")
     raise AttributeError(f"module 'mango_jax' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API) | set(_MODULES))

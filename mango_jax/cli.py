@@ -13,6 +13,7 @@ STAGES = {
     "sim": "mango_jax.sim",
     "pretrain": "mango_jax.pretrain",
     "data": "mango_jax.graspdata",
+    "train": "mango_jax.train.field",
     "demo": "mango_jax.demo",
 }
 

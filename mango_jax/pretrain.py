@@ -30,7 +30,6 @@ import json
 import os
 import sys
 import time
-import typing
 from pathlib import Path
 from typing import Any, Callable
 
@@ -43,6 +42,8 @@ import optax
 from jax.scipy.spatial.transform import Rotation
 
 from . import assets, hands, kinematics
+from . import config as _config
+from .config import apply_overrides, config_to_dict
 from .fileio import atomic_write
 from .robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame, RobotEncoder,
                             chain_code, chain_index, contact_weights, kin_loss, match_ranks,
@@ -92,90 +93,9 @@ _RESUMABLE = {"steps", "log_every", "ckpt_every", "keep_checkpoints", "eval_pair
 
 # ------------------------------------------------------------------------------------ config
 
-def _hints(cls) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
-
-
-def _parse_value(text: str, typ, key: str):
-    origin = typing.get_origin(typ)
-    try:
-        if typ is bool:
-            low = text.strip().lower()
-            if low not in ("true", "false", "1", "0", "yes", "no"):
-                raise ValueError(text)
-            return low in ("true", "1", "yes")
-        if typ in (int, float, str):
-            return typ(text)
-        if origin is tuple:
-            (elem, *rest) = typing.get_args(typ)
-            items = [t for t in text.replace("(", "").replace(")", "").split(",") if t.strip()]
-            return tuple(_parse_value(t.strip(), elem, key) for t in items)
-    except ValueError:
-        raise ValueError(f"config key {key!r}: cannot read {text!r} as {typ}") from None
-    raise ValueError(f"config key {key!r}: unsupported type {typ}")
-
-
-def apply_overrides(cfg, overrides: dict[str, str] | list[str]):
-    """Return ``cfg`` with dotted overrides applied: ``{"encoder.k": "16"}`` or ``["steps=10"]``.
-
-    Values are strings parsed by the field's type (bool: true/false; tuples: comma-separated).
-    An unknown key raises ValueError listing the valid keys.
-    """
-    if isinstance(overrides, (list, tuple)):
-        pairs = {}
-        for item in overrides:
-            key, sep, val = item.partition("=")
-            if not sep:
-                raise ValueError(f"override {item!r} is not of the form key=value")
-            pairs[key] = val
-        overrides = pairs
-    for key, text in overrides.items():
-        cfg = _set(cfg, key.split("."), text, key)
-    return cfg
-
-
-def _set(cfg, path: list[str], text: str, full: str):
-    names = [f.name for f in dataclasses.fields(cfg)]
-    if path[0] not in names:
-        raise ValueError(f"unknown config key {full!r}; valid keys: {sorted(_flat_keys(cfg))}")
-    typ = _hints(type(cfg))[path[0]]
-    cur = getattr(cfg, path[0])
-    if dataclasses.is_dataclass(cur):
-        if len(path) == 1:
-            raise ValueError(f"config key {full!r} is a group; set one of its fields "
-                             f"({', '.join(f'{full}.{f.name}' for f in dataclasses.fields(cur))})")
-        return dataclasses.replace(cfg, **{path[0]: _set(cur, path[1:], text, full)})
-    if len(path) > 1:
-        raise ValueError(f"unknown config key {full!r}; valid keys: {sorted(_flat_keys(cfg))}")
-    return dataclasses.replace(cfg, **{path[0]: _parse_value(text, typ, full)})
-
-
-def _flat_keys(cfg, prefix: str = "") -> list[str]:
-    out = []
-    for f in dataclasses.fields(cfg):
-        v = getattr(cfg, f.name)
-        out += _flat_keys(v, f"{prefix}{f.name}.") if dataclasses.is_dataclass(v) else [prefix + f.name]
-    return out
-
-
-def config_to_dict(cfg) -> dict:
-    """Nested plain dict (JSON-ready) of a config dataclass."""
-    return dataclasses.asdict(cfg)
-
-
 def config_from_dict(d: dict, cls=PretrainConfig):
-    """Inverse of :func:`config_to_dict`; unknown keys raise ValueError."""
-    hints, kwargs = _hints(cls), {}
-    for key, val in d.items():
-        if key not in hints:
-            raise ValueError(f"unknown key {key!r} in saved {cls.__name__}; valid: {sorted(hints)}")
-        typ = hints[key]
-        if dataclasses.is_dataclass(typ):
-            val = config_from_dict(val, typ)
-        elif typing.get_origin(typ) is tuple:
-            val = tuple(val)
-        kwargs[key] = val
-    return cls(**kwargs)
+    """Inverse of :func:`config_to_dict` for pretraining configs."""
+    return _config.config_from_dict(d, cls)
 
 
 def split_hands(split: str) -> list[str]:
@@ -656,14 +576,10 @@ def main(argv: list[str] | None = None) -> int:
                         "> 0 = q2's wrist within this angle (rad) of q1's")
     p.add_argument("--no-progress", action="store_true")
     args, rest = p.parse_known_args(argv)
-    overrides = {}
-    for item in rest:
-        if not item.startswith("--config."):
-            p.error(f"unrecognised argument {item!r} (config overrides are --config.KEY=VALUE)")
-        key, sep, val = item[len("--config."):].partition("=")
-        if not sep:
-            p.error(f"{item!r}: write --config.{key}=VALUE")
-        overrides[key] = val
+    try:
+        overrides = _config.parse_cli_overrides(rest)
+    except ValueError as e:
+        p.error(str(e))
     workdirs = args.workdir or ["runs/pretrain"]
     try:
         if cmd == "train":

@@ -42,6 +42,7 @@ from flax import struct
 from scipy.spatial import cKDTree
 
 from . import kinematics
+from .rotations import axis_angle, euler_xyz, rotation_between
 
 # MuJoCo geom type ids of the primitives the hand converter fits.
 _SPHERE, _CAPSULE, _CYLINDER, _BOX = (int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE),
@@ -454,45 +455,15 @@ def total_energy(terms: dict, cfg: SynthConfig) -> jax.Array:
 
 # ----------------------------------------------------------------------------- initialisation
 
-def _rotation_between(a: jax.Array, b: jax.Array) -> jax.Array:
-    """Rotation [3,3] taking unit a to unit b (any valid one when antiparallel)."""
-    v = jnp.cross(a, b)
-    c = jnp.dot(a, b)
-    # Antiparallel: rotate by pi about an axis perpendicular to a.
-    perp = jnp.where(jnp.abs(a[0]) < 0.9, jnp.array([1.0, 0, 0]), jnp.array([0, 1.0, 0]))
-    perp = jnp.cross(a, perp)
-    perp = perp / jnp.linalg.norm(perp)
-    flip = 2 * jnp.outer(perp, perp) - jnp.eye(3)
-    vx = _skew(v)
-    r = jnp.eye(3) + vx + vx @ vx / (1 + jnp.maximum(c, -1 + 1e-6))
-    return jnp.where(c < -1 + 1e-6, flip, r)
-
-
-def _skew(v):
-    return jnp.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-
-
-def _axis_angle(axis_angle: jax.Array) -> jax.Array:
-    th = jnp.sqrt(jnp.sum(axis_angle ** 2) + 1e-18)
-    k = _skew(axis_angle / th)
-    return jnp.eye(3) + jnp.sin(th) * k + (1 - jnp.cos(th)) * k @ k
-
-
-def euler_xyz(r: jax.Array) -> jax.Array:
-    """Intrinsic XYZ Euler angles [3] (the wrist hinges) of r = Rx(a) Ry(b) Rz(c) [3,3]."""
-    return jnp.stack([jnp.arctan2(-r[1, 2], r[2, 2]), jnp.arcsin(jnp.clip(r[0, 2], -1.0, 1.0)),
-                      jnp.arctan2(-r[0, 1], r[0, 0])])
-
-
 def init_grasp(key: jax.Array, hg: HandGeometry, og: ObjectGeometry, cfg: SynthConfig,
                mimic=()) -> jax.Array:
     """A random initial q [Q]: palm facing the object from a random direction, just outside it."""
     kd, kroll, ktilt, kdist, kclose, knoise = jax.random.split(key, 6)
     d = jax.random.normal(kd, (3,))
     d = d / jnp.linalg.norm(d)                       # approach from the object centre outwards
-    r = _rotation_between(hg.approach, -d)          # palm approach axis points at the object
-    r = _axis_angle(-d * jax.random.uniform(kroll, (), maxval=2 * jnp.pi)) @ r
-    r = _axis_angle(cfg.init_tilt * jax.random.normal(ktilt, (3,))) @ r
+    r = rotation_between(hg.approach, -d)          # palm approach axis points at the object
+    r = axis_angle(-d * jax.random.uniform(kroll, (), maxval=2 * jnp.pi)) @ r
+    r = axis_angle(cfg.init_tilt * jax.random.normal(ktilt, (3,))) @ r
     support = jnp.max((og.points - og.centre) @ d)
     dist = jax.random.uniform(kdist, (), minval=cfg.init_dist[0], maxval=cfg.init_dist[1])
     t = og.centre + d * (support + dist) - r @ hg.palm_point

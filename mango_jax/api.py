@@ -1,0 +1,43 @@
+"""Checked entry points of the public API (``mango_jax.<name>``): shapes and dtypes are checked
+at trace time, so a wrong argument raises one error naming it instead of failing deep in XLA."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+
+from mango_jax import fields, handmodel
+from mango_jax.dataset import field_data
+
+
+def _check(name: str, x, shape_tail: tuple[int, ...], what: str) -> jax.Array:
+    x = jnp.asarray(x)
+    if not jnp.issubdtype(x.dtype, jnp.floating):
+        raise TypeError(f"{name} must be a float array ({what}), got dtype {x.dtype}")
+    if x.ndim < len(shape_tail) or tuple(x.shape[x.ndim - len(shape_tail):]) != shape_tail:
+        raise ValueError(f"{name} must have shape [..., {', '.join(map(str, shape_tail))}] ({what}), "
+                         f"got {tuple(x.shape)}")
+    return x
+
+
+def keypoints(hm: handmodel.HandModel, q) -> jax.Array:
+    """P_e(q): q [..., Q] -> keypoints [..., N, 3] (m, object frame); jittable."""
+    q = _check("q", q, (hm.nq,), f"6 wrist + {hm.nq - 6} joint values of hand {hm.name!r}")
+    flat = q.reshape(-1, hm.nq)
+    p = jax.vmap(lambda qi: handmodel.keypoints(hm, qi))(flat)
+    return p.reshape(*q.shape[:-1], *p.shape[1:])
+
+
+def load_primitives(name_or_path: str | os.PathLike, kind: str = "gaussians") -> fields.PrimitiveSet:
+    """An object's primitives as a PrimitiveSet: a benchmark name (committed fit, ``kind`` =
+    gaussians | meshfit | pointcloud) or the path of a primitives ``.npz``."""
+    from mango_jax import gaussians
+    p = Path(name_or_path)
+    path = p if p.suffix == ".npz" else field_data.primitives_path(str(name_or_path), kind)
+    if not path.is_file():
+        raise FileNotFoundError(f"no primitives at {path}; fit them with "
+                                f"`python -m mango_jax gaussians fit {name_or_path}`")
+    prims, _ = gaussians.load_npz(path)
+    return fields.primitive_set(prims, label=str(path))

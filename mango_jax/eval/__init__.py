@@ -1,0 +1,1 @@
+"""Evaluation: figures and tables of the method's outputs."""

@@ -1,0 +1,1 @@
+"""Training of the interaction-field model (``python -m mango_jax train``)."""
