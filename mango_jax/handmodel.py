@@ -18,7 +18,7 @@ from flax import struct
 from . import hands, kinematics
 from .fields import PrimitiveSet
 from .robot_encoder import contact_weights
-from .rotations import axis_angle, euler_xyz, rotation_between
+from .rotations import axis_angle, euler_xyz, rotation_between, skew
 
 
 @struct.dataclass
@@ -99,13 +99,35 @@ class InitConfig:
 
 
 def initial_q(key: jax.Array, hm: HandModel, prims: PrimitiveSet,
-              cfg: InitConfig = InitConfig()) -> jax.Array:
-    """One pre-grasp q0 [Q] for the object of ``prims`` (shared by training data and realisation)."""
+              cfg: InitConfig = InitConfig(), near: jax.Array | None = None) -> jax.Array:
+    """One pre-grasp q0 [Q] for the object of ``prims`` (shared by training data and realisation).
+
+    Without ``near``: the primitive and the roll are uniform (the realisation's start). With a
+    grasp ``near`` [Q]: the primitive is the one facing that grasp's palm (normal against its
+    approach axis) nearest to its palm point, and the roll the one closest to its orientation, so
+    a training sample's q0 is the start from which that grasp is the one to realise; the offset
+    stays random. Fingers open in both cases.
+    """
     kj, kroll, kdist = jax.random.split(key, 3)
-    j = jax.random.randint(kj, (), 0, prims.mu.shape[0])
+    if near is None:
+        j = jax.random.randint(kj, (), 0, prims.mu.shape[0])
+    else:
+        xpos, xmat = kinematics.fk(hm.model, near)
+        palm = xpos[1] + xmat[1] @ hm.palm_point
+        appr = xmat[1] @ hm.approach
+        facing = prims.normal @ appr < 0
+        dist = jnp.linalg.norm(prims.mu - palm, axis=-1)
+        j = jnp.argmin(jnp.where(facing, dist, dist + 1e3))
     n = prims.normal[j] / jnp.linalg.norm(prims.normal[j])
-    r = rotation_between(hm.approach, -n)
-    r = axis_angle(n * jax.random.uniform(kroll, (), maxval=2 * jnp.pi)) @ r
+    r0 = rotation_between(hm.approach, -n)
+    if near is None:
+        roll = jax.random.uniform(kroll, (), maxval=2 * jnp.pi)
+    else:
+        # max over theta of tr(R*^T R_n(theta) R0) = c0 + s sin(theta) - c cos(theta).
+        k = skew(n)
+        a = r0 @ xmat[1].T
+        roll = jnp.arctan2(jnp.trace(a @ k), -jnp.trace(a @ k @ k))
+    r = axis_angle(n * roll) @ r0
     d = jax.random.uniform(kdist, (), minval=cfg.offset[0], maxval=cfg.offset[1])
     t = prims.mu[j] + d * n - r @ hm.palm_point
     q = jnp.concatenate([t, euler_xyz(r), hm.q_open[6:]])

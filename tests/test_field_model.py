@@ -58,6 +58,20 @@ def test_initial_q_faces_a_primitive_from_outside(name):
     np.testing.assert_allclose(jnp.einsum("bi,bi->b", appr, ps.normal[j]), -1.0, atol=1e-4)
 
 
+def test_nearest_pairing_starts_q0_facing_the_grasp(data):
+    """data.q0='nearest': a sample's q0 starts facing its grasp (closer than a uniform draw), the
+    approach axis still against the chosen primitive's normal."""
+    g, hm = data.grasps[0], data.hands[0]
+    rows = jnp.asarray(g.train[::30][:8])
+    near = T.batch_for(data, 0, rows, jax.random.key(5), TINY)
+    far = T.batch_for(data, 0, rows, jax.random.key(5), dataclasses.replace(
+        TINY, data=dataclasses.replace(TINY.data, q0="uniform")))
+    err = lambda b: float(jnp.linalg.norm(b.p0 - b.p_star, axis=-1).mean())
+    assert err(near) < 0.7 * err(far)
+    with pytest.raises(ValueError, match="data.q0="):
+        T.validate(dataclasses.replace(TINY, data=dataclasses.replace(TINY.data, q0="closest")))
+
+
 def test_training_data_never_reads_test_objects():
     hm = handmodel.hand_model("barrett")
     test_obj = assets.split_objects("cmap.test")[0]

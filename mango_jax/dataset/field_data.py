@@ -34,6 +34,9 @@ OBJECT_KINDS = {"gaussians": "", "meshfit": "mesh_fitted", "pointcloud": "point_
 @dataclasses.dataclass(frozen=True)
 class FieldDataConfig:
     objects: str = "gaussians"        # gaussians | meshfit | pointcloud (ablations Q5, Q6)
+    # Pairing of a sample's q0 with its grasp: "nearest" draws q0 facing the grasp's palm (the
+    # network learns the grasp to realise from a given start), "uniform" independently of it.
+    q0: str = "nearest"
     val_fraction: float = 0.05        # held out per (hand, object) pair
     split_seed: int = 0
     init: InitConfig = InitConfig()
@@ -146,20 +149,28 @@ class FieldBatch:
     weights: jax.Array
 
 
-@functools.partial(jax.jit, static_argnames=("enc_cfg", "init_cfg"))
-def make_batch(key: jax.Array, rows: jax.Array, hm: HandModel, p_star_all: jax.Array,
+Q0_PAIRINGS = ("nearest", "uniform")
+
+
+@functools.partial(jax.jit, static_argnames=("enc_cfg", "init_cfg", "q0"))
+def make_batch(key: jax.Array, rows: jax.Array, hm: HandModel, q_all: jax.Array, p_star_all: jax.Array,
                obj_all: jax.Array, objects: PrimitiveSet, enc_params, *,
-               enc_cfg: EncoderConfig, init_cfg: InitConfig) -> FieldBatch:
+               enc_cfg: EncoderConfig, init_cfg: InitConfig, q0: str = "nearest") -> FieldBatch:
     """Samples for grasp rows [B] of one hand: fresh q0 per sample (key), frozen descriptors.
 
-    p_star_all [n, N, 3], obj_all [n] int32 (device copies of HandGrasps); objects [O, G, ...];
+    q_all [n, Q], p_star_all [n, N, 3], obj_all [n] int32 (device copies of HandGrasps); objects
+    [O, G, ...]; q0: pairing of q0 with the grasp (FieldDataConfig.q0);
     enc_params / enc_cfg: the frozen robot encoder (a pretrain release).
     """
     p_star = p_star_all[rows]
     prims = jax.tree_util.tree_map(lambda a: a[obj_all[rows]], objects)
     keys = jax.random.split(key, rows.shape[0])
-    q0 = jax.vmap(lambda k, pr: handmodel.initial_q(k, hm, pr, init_cfg))(keys, prims)
-    p0 = jax.vmap(lambda q: handmodel.keypoints(hm, q))(q0)
+    if q0 == "nearest":
+        q_init = jax.vmap(lambda k, pr, qs: handmodel.initial_q(k, hm, pr, init_cfg, near=qs))(
+            keys, prims, q_all[rows])
+    else:
+        q_init = jax.vmap(lambda k, pr: handmodel.initial_q(k, hm, pr, init_cfg))(keys, prims)
+    p0 = jax.vmap(lambda q: handmodel.keypoints(hm, q))(q_init)
     phi = jax.lax.stop_gradient(RobotEncoder(enc_cfg).apply(enc_params, jnp.concatenate([p0, p_star])))
     b = rows.shape[0]
     return FieldBatch(fr0=phi[:b], p0=p0, fr_star=phi[b:], p_star=p_star, prims=prims,

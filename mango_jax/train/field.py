@@ -85,6 +85,8 @@ def validate(cfg: FieldTrainConfig) -> FieldTrainConfig:
                                        "ckpt_every", "keep_checkpoints", "net.d", "net.dz", "net.knn"))
     if cfg.fields not in fields.KINDS:
         raise ValueError(f"config fields={cfg.fields!r}; valid: {fields.KINDS}")
+    if cfg.data.q0 not in fd.Q0_PAIRINGS:
+        raise ValueError(f"config data.q0={cfg.data.q0!r}; valid: {fd.Q0_PAIRINGS}")
     if cfg.data.objects not in fd.OBJECT_KINDS:
         raise ValueError(f"config data.objects={cfg.data.objects!r}; valid: {sorted(fd.OBJECT_KINDS)}")
     if cfg.encoder not in ENCODERS and not Path(cfg.encoder).is_file():
@@ -110,7 +112,7 @@ class FieldData:
     prims: fields.PrimitiveSet            # [O, G, ...]
     hands: list[handmodel.HandModel]
     grasps: list[fd.HandGrasps]
-    dev: list[tuple[jax.Array, jax.Array]]  # per hand (p_star [n, N, 3], obj [n])
+    dev: list[tuple[jax.Array, jax.Array, jax.Array]]  # per hand (q [n, Q], p_star [n, N, 3], obj [n])
     enc_cfg: Any
     enc_params: Any
     data_hash: str
@@ -132,16 +134,16 @@ def load_data(cfg: FieldTrainConfig) -> FieldData:
     hms = [handmodel.hand_model(n) for n in names]
     grasps = [fd.load_hand_grasps(hm, objects, cfg.data) for hm in hms]
     enc_cfg, enc_params = pretrain.load_release(encoder_path(cfg))
-    dev = [(jnp.asarray(g.p_star), jnp.asarray(g.obj)) for g in grasps]
+    dev = [(jnp.asarray(g.q), jnp.asarray(g.p_star), jnp.asarray(g.obj)) for g in grasps]
     return FieldData(objects=objects, prims=prims, hands=hms, grasps=grasps, dev=dev,
                      enc_cfg=enc_cfg.encoder, enc_params=enc_params["encoder"],
                      data_hash=fd.data_hash(grasps, objects, cfg.data.objects, prims))
 
 
 def batch_for(data: FieldData, h: int, rows: jax.Array, key: jax.Array, cfg: FieldTrainConfig):
-    p_star, obj = data.dev[h]
-    return fd.make_batch(key, rows, data.hands[h], p_star, obj, data.prims, data.enc_params,
-                         enc_cfg=data.enc_cfg, init_cfg=cfg.data.init)
+    q, p_star, obj = data.dev[h]
+    return fd.make_batch(key, rows, data.hands[h], q, p_star, obj, data.prims, data.enc_params,
+                         enc_cfg=data.enc_cfg, init_cfg=cfg.data.init, q0=cfg.data.q0)
 
 
 def train_rows(data: FieldData, h: int, key: jax.Array, b: int) -> jax.Array:
@@ -474,14 +476,19 @@ def export_release(workdir: str | os.PathLike, out: str | os.PathLike = RELEASE)
     return out
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
+@flax.struct.dataclass
 class FieldModel:
-    """A loaded release: config, network params, the robot encoder it was trained with, metadata."""
-    cfg: FieldTrainConfig
+    """A loaded release, a pytree (pass it into jitted code): network params and the robot
+    encoder's params it was trained with; static: both configs and the release's metadata."""
     params: Any
-    enc_cfg: Any
     enc_params: Any
-    meta: dict
+    cfg: FieldTrainConfig = flax.struct.field(pytree_node=False, default=None)
+    enc_cfg: Any = flax.struct.field(pytree_node=False, default=None)
+    meta_json: str = flax.struct.field(pytree_node=False, default="{}")
+
+    @property
+    def meta(self) -> dict:
+        return json.loads(self.meta_json)
 
 
 def load_release(path: str | os.PathLike = RELEASE, encoder: str | os.PathLike | None = None) -> FieldModel:
@@ -506,8 +513,8 @@ def load_release(path: str | os.PathLike = RELEASE, encoder: str | os.PathLike |
     meta = {k: blob[k] for k in ("step", "epochs", "data_hash", "encoder_file", "encoder_sha256")}
     meta.update(objects=json.loads(blob["objects"]), hands=json.loads(blob["hands"]))
     params = jax.tree_util.tree_map(jnp.asarray, blob["params"])
-    return FieldModel(cfg=cfg, params=params, enc_cfg=enc_cfg.encoder,
-                      enc_params=enc_params["encoder"], meta=meta)
+    return FieldModel(params=params, enc_params=enc_params["encoder"], cfg=cfg,
+                      enc_cfg=enc_cfg.encoder, meta_json=json.dumps(meta, sort_keys=True))
 
 
 # ------------------------------------------------------------------------------------ CLI
