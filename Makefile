@@ -5,10 +5,10 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OBJECT ?= contactdb+cylinder_small
 
-.PHONY: help install test demo assets hands objects gaussians sim pretrain train data baseline bench clean
+.PHONY: help install test demo assets hands objects gaussians sim pretrain train eval data baseline bench results clean
 
 help:
-	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | train | data | bench"
+	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | train | eval | data | bench"
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -59,6 +59,11 @@ train: $(STAMP)
 	$(BIN)/python -m mango_jax train --workdir runs/field $(TRAIN_ARGS)
 	$(BIN)/python -m mango_jax train export --workdir runs/field --out mango_jax/data/field_model.msgpack
 
+# Table I: the released field model on both test splits, judged by the simulation test (resumable).
+EVAL_ARGS ?=
+eval: $(STAMP)
+	$(BIN)/python -m mango_jax eval run --out runs/eval $(EVAL_ARGS) --markdown runs/eval/table1.md
+
 data: $(STAMP)
 	$(BIN)/python -m mango_jax data data
 	$(BIN)/python -m mango_jax data priors
@@ -73,6 +78,10 @@ bench: $(STAMP)
 	$(BIN)/python experiments/bench_sim.py --object contactdb+cube_medium --batches 1024,4096 --out runs/bench_sim.json
 	$(BIN)/python experiments/bench_gaussians.py --n 4 --batch 0 --json runs/bench_gaussians.json
 	$(BIN)/python experiments/bench_synth.py --out runs/bench_synth.json
+
+# Regenerate experiments/RESULTS.md's record blocks from the committed JSON records.
+results: $(STAMP)
+	$(BIN)/python -m mango_jax.eval.records --results experiments/RESULTS.md --records experiments/results/records
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache

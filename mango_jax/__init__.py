@@ -11,6 +11,7 @@ The public API (imported on first use, so ``import mango_jax`` stays cheap)::
     q0 = mango_jax.initial_q(key, hm, prims)           # pre-grasp [Q]
     fm = mango_jax.load_field_model()                  # the released field model
     m_hat = mango_jax.predict_field(fm, hm, prims, q0, z)   # predicted field [N, G]
+    q, m_hat = mango_jax.synthesize(fm, hm, prims, key, 64)  # grasps [64, Q] (jittable)
     res = mango_jax.simulate(hand, obj, q)             # the grasp simulation test
     prims = mango_jax.fit_gaussians(mango_jax.gaussians.load_mesh(path), cfg)  # fit primitives
 
@@ -42,6 +43,7 @@ _API = {
     "baseline_synthesize": ("synth", "synthesize"),
     "load_field_model": ("train.field", "load_release"),
     "predict_field": ("train.field", "predict_field"),
+    "synthesize": ("api", "synthesize"),
 }
 __all__ = sorted(_API)
 

@@ -41,3 +41,26 @@ def load_primitives(name_or_path: str | os.PathLike, kind: str = "gaussians") ->
                                 f"`python -m mango_jax gaussians fit {name_or_path}`")
     prims, _ = gaussians.load_npz(path)
     return fields.primitive_set(prims, label=str(path))
+
+
+def synthesize(model, hm: handmodel.HandModel, prims: fields.PrimitiveSet, key: jax.Array, n: int,
+               cfg=None) -> tuple[jax.Array, jax.Array]:
+    """n grasps of one hand on one object: q [n, Q] and the predicted fields M^ [n, N, G].
+
+    model: a released field model (``load_field_model()``); hm: the hand's HandModel; prims: the
+    object's PrimitiveSet (G as the model was trained with); cfg: optim.RealiseConfig. Each grasp
+    starts from its own pre-grasp q0 (``initial_q``) with its own latent z ~ N(0, I). Jittable end
+    to end with ``n`` (and cfg) static: ``jax.jit(synthesize, static_argnames=("n", "cfg"))``;
+    one compilation per hand serves every object of the padded shape.
+    """
+    from mango_jax.optim import RealiseConfig, realise_batch
+    from mango_jax.train.field import predict_field
+    cfg = cfg or RealiseConfig(field=model.cfg.fields)
+    if prims.mu.ndim != 2 or prims.mu.shape[-1] != 3:
+        raise ValueError(f"prims must be one object's PrimitiveSet with mu [G, 3], got {prims.mu.shape}")
+    k0, kz = jax.random.split(key)
+    q0 = jax.vmap(lambda k: handmodel.initial_q(k, hm, prims, model.cfg.data.init))(jax.random.split(k0, n))
+    z = jax.random.normal(kz, (n, model.cfg.net.dz))
+    m_hat = jax.vmap(lambda q, zi: predict_field(model, hm, prims, q, zi))(q0, z)
+    q, _ = realise_batch(hm, prims, m_hat, q0, cfg)
+    return q, m_hat

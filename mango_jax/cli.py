@@ -14,6 +14,7 @@ STAGES = {
     "pretrain": "mango_jax.pretrain",
     "data": "mango_jax.graspdata",
     "train": "mango_jax.train.field",
+    "eval": "mango_jax.eval.table1",
     "demo": "mango_jax.demo",
 }
 

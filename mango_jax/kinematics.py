@@ -39,14 +39,6 @@ def keypoints_world(model: mjx.Model, kp: Keypoints, q: jax.Array) -> jax.Array:
     return xpos[kp.body] + jnp.einsum("kij,kj->ki", xmat[kp.body], kp.local)
 
 
-def keypoints_and_normals(model: mjx.Model, kp: Keypoints, q: jax.Array):
-    """q [Q] -> (positions [K,3], outward surface normals [K,3]) in the world frame."""
-    xpos, xmat = fk(model, q)
-    rot = xmat[kp.body]
-    return (xpos[kp.body] + jnp.einsum("kij,kj->ki", rot, kp.local),
-            jnp.einsum("kij,kj->ki", rot, kp.normal))
-
-
 def apply_mimic(hand, q: jax.Array) -> jax.Array:
     """Set mimic joints from their leaders: q [..., Q] -> [..., Q] (no-op without mimic joints)."""
     for idx, leader, mult, off in hand.mimic:

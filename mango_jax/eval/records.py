@@ -1,0 +1,102 @@
+"""Results from records: every benchmark writes a JSON record, and RESULTS.md's tables are
+regenerated from the committed records, so no number can drift from the run that made it.
+
+A record (``<dir>/<name>.json``): date, commit, device, command, config, ``columns`` and ``rows``
+(the table), and free-form ``numbers``. In RESULTS.md a block::
+
+    <!-- record:NAME -->
+    ...generated...
+    <!-- /record:NAME -->
+
+is replaced by the record's table and its provenance line (``python -m mango_jax.eval.records``,
+or ``make results``). Text outside the blocks is left alone.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from mango_jax.fileio import atomic_write
+
+BLOCK = re.compile(r"(<!-- record:(?P<name>[\w.+-]+) -->\n)(?P<body>.*?)(<!-- /record:(?P=name) -->)", re.S)
+
+
+def git_commit(cwd: str | Path = ".") -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=cwd, capture_output=True,
+                             text=True, timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def write_record(path: str | Path, *, command: str, device: str, columns: list[str], rows: list[list],
+                 config: dict | None = None, numbers: dict | None = None, commit: str | None = None,
+                 date: str | None = None, note: str = "") -> Path:
+    """Write one record atomically (every row has one cell per column)."""
+    bad = [r for r in rows if len(r) != len(columns)]
+    if bad:
+        raise ValueError(f"record {path}: rows {bad[:2]} do not have {len(columns)} cells")
+    rec = dict(date=date or datetime.date.today().isoformat(), commit=commit or git_commit(),
+               device=device, command=command, config=config or {}, columns=columns, rows=rows,
+               numbers=numbers or {}, note=note)
+    path = Path(path)
+    atomic_write(path, json.dumps(rec, indent=1) + "\n")
+    return path
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def render(rec: dict) -> str:
+    lines = ["| " + " | ".join(rec["columns"]) + " |", "|" + " --- |" * len(rec["columns"])]
+    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rec["rows"]]
+    prov = f"{rec['date']}, commit {rec['commit']}, {rec['device']}: `{rec['command']}`"
+    lines += ["", prov + (f". {rec['note']}" if rec.get("note") else "")]
+    return "\n".join(lines) + "\n"
+
+
+def regenerate(results_md: str | Path, records_dir: str | Path) -> list[str]:
+    """Replace every record block of ``results_md`` from ``records_dir``; returns the names done.
+    A block naming a missing record raises ValueError (nothing is written)."""
+    results_md, records_dir = Path(results_md), Path(records_dir)
+    text = results_md.read_text()
+    done = []
+
+    def sub(m):
+        path = records_dir / f"{m['name']}.json"
+        if not path.is_file():
+            raise ValueError(f"{results_md} names record {m['name']!r}, but {path} does not exist")
+        done.append(m["name"])
+        return m.group(1) + render(json.loads(path.read_text())) + m.group(4)
+
+    new = BLOCK.sub(sub, text)
+    if new != text:
+        atomic_write(results_md, new)
+    return done
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m mango_jax.eval.records",
+                                description="Regenerate RESULTS.md's record blocks from JSON records")
+    p.add_argument("--results", default="experiments/RESULTS.md")
+    p.add_argument("--records", default="experiments/results/records")
+    a = p.parse_args(argv)
+    try:
+        print("regenerated:", ", ".join(regenerate(a.results, a.records)) or "none")
+    except (ValueError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
