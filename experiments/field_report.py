@@ -42,17 +42,45 @@ def curves(metrics: Path, out: Path) -> Path:
     return path
 
 
+def run_record(metrics: Path, path: Path, device: str, command: str, params: int | None) -> Path:
+    """Record of a training run: final validation metrics per hand, speed, epochs."""
+    from mango_jax.eval import records
+    rows_in = [json.loads(line) for line in open(metrics)]
+    val = [r for r in rows_in if "val" in r]
+    sps = [r["steps_per_s"] for r in rows_in if "steps_per_s" in r]
+    last = rows_in[-1]
+    epochs = last.get("epoch", 0.0)
+    rows = [[h, round(v["l_reg"], 4), round(v["l_reg_prior"], 4), round(v["kl"], 2),
+             round(v["contact_err"], 3), int(v["contact_pairs"]), v["grasps"]]
+            for h, v in (val[-1]["val"].items() if val else [])]
+    speed = float(np.median(sps)) if sps else float("nan")
+    note = (f"step {last['step']}, {epochs:.2f} epochs, {speed:.1f} steps/s (median of log windows), "
+            f"params {params}")
+    return records.write_record(path, command=command, device=device, note=note,
+                                columns=["hand", "val L_reg (posterior z)", "val L_reg (prior z)",
+                                         "val KL", "contact-pair error |M^-M*| (M*<1)",
+                                         "contact pairs", "val grasps"],
+                                rows=rows, numbers=dict(steps_per_s=speed, epochs=epochs,
+                                                        step=last["step"], val=val[-1]["val"] if val else {}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--release", default=str(T.RELEASE))
     ap.add_argument("--metrics", default=None)
     ap.add_argument("--out", default="experiments/results/field_model")
+    ap.add_argument("--record", default=None, help="write a run record (needs --metrics)")
+    ap.add_argument("--device", default="unknown", help="card the run trained on, for the record")
+    ap.add_argument("--command", default="python -m mango_jax train", help="training command, for the record")
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if a.metrics:
         print(curves(Path(a.metrics), out))
     fm = T.load_release(a.release)
+    if a.record and a.metrics:
+        n_par = sum(int(np.size(x)) for x in jax.tree_util.tree_leaves(fm.params))
+        print(run_record(Path(a.metrics), Path(a.record), a.device, a.command, n_par))
     data = T.load_data(fm.cfg)
     record = {}
     for h, (hm, g) in enumerate(zip(data.hands, data.grasps)):

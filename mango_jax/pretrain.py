@@ -557,6 +557,19 @@ def format_table(results: dict[str, dict[str, dict]]) -> str:
     return "\n".join(lines)
 
 
+def write_eval_record(results: dict[str, dict[str, dict]], path, command: str, device: str,
+                      note: str = "") -> Path:
+    """The evaluate() table of several runs as a results record (see mango_jax.eval.records)."""
+    from .eval import records
+    rows = [[run, hand, round(m["top1"], 3), round(m["mean_rank"], 2), round(m["recon_mm"], 2),
+             f"{m.get('grad_ratio', float('nan')):.3g}"]
+            for run, per_hand in results.items() for hand, m in per_hand.items()]
+    return records.write_record(path, command=command, device=device, note=note,
+                                columns=["encoder run", "hand", "top-1 match", "mean rank (of K)",
+                                         "recon error (mm)", "grad-norm ratio L_morph / L_kin"],
+                                rows=rows, numbers=results)
+
+
 # ------------------------------------------------------------------------------------ CLI
 
 def main(argv: list[str] | None = None) -> int:
@@ -574,6 +587,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pair-max-angle", type=float, default=0.0,
                    help="evaluate: 0 = independent configuration pairs (default protocol); "
                         "> 0 = q2's wrist within this angle (rad) of q1's")
+    p.add_argument("--record", default=None, help="evaluate: also write a results record here")
     p.add_argument("--no-progress", action="store_true")
     args, rest = p.parse_known_args(argv)
     try:
@@ -602,6 +616,10 @@ def main(argv: list[str] | None = None) -> int:
             print(format_table(results), flush=True)
             if args.out:
                 atomic_write(Path(args.out), json.dumps(results, indent=1) + "\n")
+            if args.record:
+                write_eval_record(results, args.record, "python -m mango_jax pretrain evaluate "
+                                  + " ".join(f"--workdir {w}" for w in workdirs),
+                                  jax.devices()[0].device_kind)
         else:
             if not args.out:
                 p.error("export needs --out FILE")
