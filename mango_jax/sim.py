@@ -17,7 +17,10 @@ One grasp ``q [Q]`` (the hand model's qpos) is tested as follows, the same on bo
 
 Two backends compute this: ``'mjx'`` (one jitted, vmapped ``lax.scan`` per chunk of grasps, for
 accelerators) and ``'c'`` (``mujoco.rollout`` on CPU threads, the reference). ``'auto'`` picks
-MJX when JAX has a GPU/TPU and C otherwise.
+MJX when JAX has a GPU/TPU and C otherwise. The MJX path compiles once per hand (and config and
+chunk size), not per object: the object's hulls are padded to a fixed shape (``HullPad``: 8
+slots of 32-vertex hulls by default) and enter the compiled rollout as model data
+(:mod:`mango_jax.simtest.mjx_batch`). The C path builds the object's own model (its hulls only).
 
 Stability: position servos on light finger links are the classic trap (stiff gains at ms steps
 diverge, and MuJoCo C then resets the state, which reads as a perfect hold). Here every hand
@@ -27,14 +30,10 @@ any link mass; damping is integrated implicitly (``implicitfast``).
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import functools
-import json
 import os
 import sys
-import time
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -42,6 +41,7 @@ import numpy as np
 
 from . import hands as hands_lib
 from . import objects as objects_lib
+from .simtest.render import render_strip  # noqa: F401  (public here)
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
@@ -162,7 +162,9 @@ class Scene:
     mj_model: MuJoCo model (hand qpos [Q] first, then the object's free joint [7]).
     act_qadr [nu]: qpos index each position actuator drives.
     obj_body: body id of the object; obj_mass kg; surface [N,3] object samples (closing dirs).
-    joint_body [J]: body moved by each hand joint; subtree [J, nbody] bool (bodies it moves).
+    subtree [J, nbody] bool: bodies moved by each hand joint (its body and descendants).
+    hulls: the object's convex hulls (trimesh, mesh frame); mass_props its MassProperties;
+    pad: the padded shape of the MJX model (``simtest.padding.HullPad``).
     """
     hand: Any
     obj_name: str
@@ -174,21 +176,22 @@ class Scene:
     surface: np.ndarray
     subtree: np.ndarray
     n_hulls: int
+    hulls: tuple = ()
+    mass_props: Any = None
+    pad: Any = None
 
     @functools.cached_property
     def mjx_model(self):
-        from mujoco import mjx
-        return mjx.put_model(self.mj_model)
+        """The MJX model in the hand's padded shape (``pad``): the hulls padded to its slots
+        (unused ones parked far away), its static fields those of the hand's template, so one
+        compiled rollout serves every object (see :mod:`mango_jax.simtest.mjx_batch`).
+        Its physics is ``mj_model``'s; its host-side mesh arrays are the template's."""
+        from .simtest import mjx_batch
+        return mjx_batch.object_model(self)
 
     @property
     def nq(self) -> int:
         return self.mj_model.nq
-
-    @functools.cached_property
-    def _jit(self) -> dict:
-        """Compiled functions, cached on the scene (compilation is per scene and batch size)."""
-        import jax
-        return dict(rollout=jax.jit(functools.partial(_mjx_rollout_batch, self)))
 
 
 # ----------------------------------------------------------------------------- scene
@@ -205,16 +208,50 @@ def object_hulls(obj) -> list:
     return objects_lib.convex_decomposition(obj)
 
 
-def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False) -> Scene:
+def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False,
+               pad=None) -> Scene:
     """Build the simulation scene of ``hand`` (a Hand or its name) and ``obj`` (an ObjectMesh,
     benchmark name 'dataset+name' or mesh path). ``visual=True`` adds the hand's visual meshes
-    and the full object mesh (non-colliding) for rendering."""
+    and the full object mesh (non-colliding) for rendering. ``pad``: the MJX model's padded
+    object shape (``simtest.padding.HullPad``; default 8 hulls of 32 vertices, the decomposition's
+    bound); every object of one shape shares the hand's compiled MJX rollout."""
     cfg.validate()
     hand = hands_lib.load_hand(hand) if isinstance(hand, str) else hand
     obj = obj if isinstance(obj, objects_lib.ObjectMesh) else objects_lib.load_object(obj)
     mp = objects_lib.mass_properties(obj, cfg.density)
     hulls = object_hulls(obj)
+    if pad is None:
+        from .simtest.padding import DEFAULT_PAD as pad
+    model = scene_model(hand, mp, hulls, cfg, visual=visual, visual_mesh=obj.mesh if visual else None)
 
+    act_qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]].astype(np.int32)
+    ob = model.body(OBJECT_BODY).id
+    # subtree[j, b]: body b moves with hand joint j (joint's body and its descendants).
+    nb = model.nbody
+    anc = np.zeros((nb, nb), bool)      # anc[a, b]: a is b or an ancestor of b
+    for b in range(nb):
+        a = b
+        while True:
+            anc[a, b] = True
+            if a == 0:
+                break
+            a = model.body_parentid[a]
+    jb = model.jnt_bodyid[[model.joint(n).id for n in hand.joint_names[6:]]]
+    surface, _ = objects_lib.surface_samples(obj, cfg.n_surface_points, seed=0)
+    return Scene(hand=hand, obj_name=obj.name, cfg=cfg, mj_model=model, act_qadr=act_qadr,
+                 obj_body=int(ob), obj_mass=float(mp.mass), surface=surface,
+                 subtree=anc[jb], n_hulls=len(hulls), hulls=tuple(hulls), mass_props=mp, pad=pad)
+
+
+def scene_model(hand, mp, hulls, cfg: SimConfig, visual: bool = False, visual_mesh=None,
+                n_slots: int | None = None) -> mujoco.MjModel:
+    """The scene's MuJoCo model: hand (Hand), object of mass properties ``mp`` with collision
+    ``hulls`` (trimesh list, mesh frame). ``n_slots``: give the object exactly this many hull
+    geoms, the ones past ``hulls`` a placeholder parked far away (the MJX path's padded
+    shape, :mod:`mango_jax.simtest.mjx_batch`); None: one geom per hull (the C path).
+    ``visual_mesh``: the object's full mesh as a non-colliding geom (rendering)."""
+    if n_slots is not None and len(hulls) > n_slots:
+        raise ValueError(f"{len(hulls)} hulls do not fit {n_slots} slots")
     spec = hand.spec(visual=visual)
     spec.compiler.balanceinertia = True   # open meshes can give inertias MuJoCo rejects
     o = spec.option
@@ -262,15 +299,24 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False) ->
     body.ipos = mp.com
     i = mp.inertia
     body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
-    for k, h in enumerate(hulls):
+    slots = list(hulls)
+    if n_slots is not None:
+        from .simtest import padding
+        slots += [None] * (n_slots - len(hulls))
+    for k, h in enumerate(slots):
+        parked = h is None
+        if parked:
+            h = padding.placeholder_hull()
         spec.add_mesh(name=f"{OBJECT_BODY}_hull{k}", uservert=np.asarray(h.vertices, np.float32).ravel(),
                       userface=np.asarray(h.faces, np.int32).ravel())
-        body.add_geom(name=f"{OBJECT_BODY}_hull{k}", type=mujoco.mjtGeom.mjGEOM_MESH,
-                      meshname=f"{OBJECT_BODY}_hull{k}", contype=OBJECT_CONTYPE,
-                      conaffinity=OBJECT_CONAFFINITY, friction=[cfg.friction, 0.005, 0.0001],
-                      condim=cfg.condim, group=3, rgba=[0.9, 0.5, 0.2, 0.6])
-    if visual:
-        m = obj.mesh
+        g = body.add_geom(name=f"{OBJECT_BODY}_hull{k}", type=mujoco.mjtGeom.mjGEOM_MESH,
+                          meshname=f"{OBJECT_BODY}_hull{k}", contype=OBJECT_CONTYPE,
+                          conaffinity=OBJECT_CONAFFINITY, friction=[cfg.friction, 0.005, 0.0001],
+                          condim=cfg.condim, group=3, rgba=[0.9, 0.5, 0.2, 0.6])
+        if parked:
+            g.pos = [0.0, 0.0, padding.PARK_DISTANCE]
+    if visual_mesh is not None:
+        m = visual_mesh
         spec.add_mesh(name=f"{OBJECT_BODY}_visual", uservert=np.asarray(m.vertices, np.float32).ravel(),
                       userface=np.asarray(m.faces, np.int32).ravel())
         body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{OBJECT_BODY}_visual",
@@ -284,24 +330,7 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False) ->
         raise ValueError(f"scene qpos layout unexpected: {model.nq} != {hand.nq} + 7")
     if cfg.gain_scaling == "inertia":
         _scale_gains_by_inertia(model, hand, cfg)
-
-    act_qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]].astype(np.int32)
-    ob = model.body(OBJECT_BODY).id
-    # subtree[j, b]: body b moves with hand joint j (joint's body and its descendants).
-    nb = model.nbody
-    anc = np.zeros((nb, nb), bool)      # anc[a, b]: a is b or an ancestor of b
-    for b in range(nb):
-        a = b
-        while True:
-            anc[a, b] = True
-            if a == 0:
-                break
-            a = model.body_parentid[a]
-    jb = model.jnt_bodyid[[model.joint(n).id for n in hand.joint_names[6:]]]
-    surface, _ = objects_lib.surface_samples(obj, cfg.n_surface_points, seed=0)
-    return Scene(hand=hand, obj_name=obj.name, cfg=cfg, mj_model=model, act_qadr=act_qadr,
-                 obj_body=int(ob), obj_mass=float(mp.mass), surface=surface,
-                 subtree=anc[jb], n_hulls=len(hulls))
+    return model
 
 
 def _scale_gains_by_inertia(model: mujoco.MjModel, hand, cfg: SimConfig) -> None:
@@ -425,73 +454,17 @@ def _check_inputs(scene: Scene, q) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- MJX path
 
-def _mjx_rollout_batch(scene: Scene, qpos0, ctrl, qpen):
-    """qpos0 [B, nq], ctrl [B, nu], qpen [B, nq] (pose for penetration) -> dict of [B] arrays."""
-    import jax
-    import jax.numpy as jnp
-    from mujoco import mjx
-
-    cfg, mx = scene.cfg, scene.mjx_model
-    ob = scene.obj_body
-    force = jnp.asarray(PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, mx.qpos0.dtype)
-    forces = jnp.concatenate([jnp.zeros((1, 3)), force])                          # [7, 3]
-    closing = jnp.arange(7) == 0
-    steps = np.array([cfg.close_steps] + [cfg.push_steps] * 6)
-    if not np.all(steps == steps[0]):
-        raise ValueError("the MJX path needs close_time == push_time (one scan length)")
-    n = int(steps[0])
-    d0 = mjx.make_data(mx)
-
-    def contacts(d):
-        dist = d._impl.contact.dist
-        return dist
-
-    def one(qpos, u, qp):
-        dp = mjx.collision(mx, mjx.kinematics(mx, d0.replace(qpos=qp)))
-        pen = jnp.maximum(0.0, -jnp.min(contacts(dp), initial=jnp.inf))
-        u0 = qpos[jnp.asarray(scene.act_qadr)]
-        d = d0.replace(qpos=qpos, ctrl=u)
-
-        def phase(carry, xs):
-            f, is_close = xs
-            d, bad = carry
-            xfrc = jnp.zeros_like(d.xfrc_applied).at[ob, :3].set(f)
-            d = d.replace(xfrc_applied=xfrc)
-
-            def step(i, c):
-                d, bad = c
-                if cfg.ramp_time > 0:
-                    a = jnp.where(is_close, _ramp(cfg, i.astype(jnp.float32), jnp), 1.0)
-                    d = d.replace(ctrl=u0 + a * (u - u0))
-                d = mjx.step(mx, d)
-                bad = bad | ~jnp.all(jnp.isfinite(d.qpos)) | (jnp.max(jnp.abs(d.qvel)) > cfg.diverge_speed)
-                return d, bad
-
-            d, bad = jax.lax.fori_loop(0, n, step, (d, bad))
-            return (d, bad), d.xipos[ob]
-
-        (d, bad), com = jax.lax.scan(phase, (d, jnp.zeros((), bool)), (forces, closing))
-        dist = contacts(d)
-        ncon = jnp.sum(dist <= 0.0)
-        return dict(com=com, bad=bad, ncon=ncon, pen=pen)
-
-    return jax.vmap(one)(qpos0, ctrl, qpen)
-
-
 def _run_mjx(scene: Scene, qpos0, ctrl, qpen):
-    import jax.numpy as jnp
-    B, chunk = len(qpos0), min(scene.cfg.chunk, len(qpos0))
-    dt = scene.mjx_model.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
-    out = []
-    for s in range(0, B, chunk):
-        sl = slice(s, s + chunk)
-        a, b, c = qpos0[sl], ctrl[sl], qpen[sl]
-        pad = chunk - len(a)
-        if pad:   # pad the last chunk so one compiled function serves every chunk
-            a, b, c = (np.concatenate([x, np.repeat(x[-1:], pad, 0)]) for x in (a, b, c))
-        r = scene._jit["rollout"](*(jnp.asarray(x, dt) for x in (a, b, c)))
-        out.append({k: np.asarray(v)[:chunk - pad] for k, v in r.items()})
-    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}
+    """MJX path (same outputs as _run_c): one compiled rollout per hand, the object as data."""
+    from .simtest import mjx_batch
+    return mjx_batch.run(scene, qpos0, ctrl, qpen)
+
+
+def mjx_compile_count() -> int:
+    """Compilations the MJX rollout holds in this process (one per hand x config x chunk size,
+    shared by every object of the padded shape)."""
+    from .simtest import mjx_batch
+    return mjx_batch.compile_count()
 
 
 # ----------------------------------------------------------------------------- C path
@@ -640,143 +613,13 @@ def rollout_trajectory(scene: Scene, q: np.ndarray) -> np.ndarray:
     return _run_c(scene, qpos0, ctrl, qpen, nthread=1, trajectory=True)["traj"][0]
 
 
-def render_strip(scene: Scene, traj: np.ndarray, path: str | os.PathLike, n_frames: int = 8,
-                 size: int = 320) -> str:
-    """Save a strip of n_frames images of a trajectory [T, nq] to path (PNG). Uses MuJoCo's
-    offscreen renderer when GL works, else draws the collision geoms with matplotlib.
-    Returns the renderer used ('mujoco' or 'matplotlib')."""
-    idx = np.linspace(0, len(traj) - 1, n_frames).astype(int)
-    m = scene.mj_model
-    d = mujoco.MjData(m)
-    frames, used = [], "mujoco"
-    try:
-        r = mujoco.Renderer(m, size, size)
-        opt = mujoco.MjvOption()
-        opt.geomgroup[:] = [1, 1, 1, 1, 0, 0]
-        cam = mujoco.MjvCamera()
-        mujoco.mjv_defaultFreeCamera(m, cam)
-        cam.lookat[:] = traj[0, -7:-4]
-        cam.distance = 0.5
-        for i in idx:
-            d.qpos[:] = traj[i]
-            mujoco.mj_forward(m, d)
-            r.update_scene(d, cam, opt)
-            frames.append(r.render().copy())
-        r.close()
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, axes = plt.subplots(1, n_frames, figsize=(2.5 * n_frames, 2.8))
-        for ax, f, i in zip(np.atleast_1d(axes), frames, idx):
-            ax.imshow(f)
-            ax.set_title(f"t={(i + 1) * scene.cfg.timestep:.2f}s", fontsize=8)
-            ax.axis("off")
-    except Exception:  # no GL context on this machine: draw the geoms from their poses
-        used = "matplotlib"
-        fig = _matplotlib_strip(scene, traj, idx)
-    fig.savefig(path, dpi=90, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    return used
-
-
-def _matplotlib_strip(scene: Scene, traj, idx):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import trimesh
-
-    m = scene.mj_model
-    d = mujoco.MjData(m)
-    shapes = {}
-    for g in range(m.ngeom):
-        t, s = m.geom_type[g], m.geom_size[g]
-        if not (m.geom_contype[g] or m.geom_conaffinity[g]):
-            continue
-        if t == mujoco.mjtGeom.mjGEOM_MESH:
-            a, n = m.mesh_vertadr[m.geom_dataid[g]], m.mesh_vertnum[m.geom_dataid[g]]
-            v = m.mesh_vert[a:a + n]
-            shapes[g] = trimesh.convex.convex_hull(v)
-        elif t == mujoco.mjtGeom.mjGEOM_BOX:
-            shapes[g] = trimesh.creation.box(extents=2 * s)
-        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            shapes[g] = trimesh.creation.capsule(height=2 * s[1], radius=s[0], count=[8, 8])
-        elif t == mujoco.mjtGeom.mjGEOM_SPHERE:
-            shapes[g] = trimesh.creation.icosphere(1, radius=s[0])
-    fig = plt.figure(figsize=(2.6 * len(idx), 2.8))
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-    center = traj[0, -7:-4] + 0.0
-    for k, i in enumerate(idx):
-        ax = fig.add_subplot(1, len(idx), k + 1, projection="3d")
-        d.qpos[:] = traj[i]
-        mujoco.mj_kinematics(m, d)
-        for g, mesh in shapes.items():
-            v = mesh.vertices @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g]
-            obj = m.geom_bodyid[g] == scene.obj_body
-            ax.add_collection3d(Poly3DCollection(v[mesh.faces], alpha=0.5 if obj else 0.35,
-                                                 facecolor="tab:orange" if obj else "tab:blue",
-                                                 edgecolor="none"))
-        c = center
-        ax.set_xlim(c[0] - .15, c[0] + .15)
-        ax.set_ylim(c[1] - .15, c[1] + .15)
-        ax.set_zlim(c[2] - .15, c[2] + .15)
-        ax.set_title(f"t={(i + 1) * scene.cfg.timestep:.2f}s", fontsize=8)
-        ax.set_axis_off()
-    return fig
-
-
 # ----------------------------------------------------------------------------- CLI
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m mango_jax.sim",
-                                description="Run the grasp simulation test on a file of grasps.")
-    p.add_argument("--hand", required=True, help="converted hand name (hands_mjcf/<hand>)")
-    p.add_argument("--object", required=True, help="object: dataset+name or a mesh path")
-    p.add_argument("--grasps", required=True, help=".npz with q [B, Q]")
-    p.add_argument("--backend", default="auto", choices=["auto", "mjx", "c"])
-    p.add_argument("--render", type=int, default=None, metavar="I",
-                   help="render grasp I's rollout as an image strip")
-    p.add_argument("--out", default="sim_rollout.png", help="image path for --render")
-    p.add_argument("--json", default=None, help="write per-grasp results here")
-    args = p.parse_args(argv)
-    try:
-        with np.load(args.grasps) as z:
-            if "q" not in z:
-                raise ValueError(f"{args.grasps} has no array 'q' (keys: {list(z.keys())})")
-            q = z["q"]
-        scene = make_scene(args.hand, args.object)
-        t = time.perf_counter()
-        r = evaluate(scene, None, q, backend=args.backend)
-        dt = time.perf_counter() - t
-    except (ValueError, KeyError, FileNotFoundError, hands_lib.HandError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    print(f"{args.hand} / {args.object}: {len(q)} grasps, backend {r.backend}, {dt:.1f} s "
-          f"({len(q) / dt:.1f} grasps/s), step {scene.cfg.timestep * 1e3:g} ms")
-    print(f"{'i':>4} {'success':>7} {'disp_mm':>8} {'contacts':>8} {'pen_mm':>7} {'diverged':>8}")
-    for i in range(len(q)):
-        print(f"{i:>4} {str(bool(r.success[i])):>7} {1e3 * min(r.displacement[i], 9.99):>8.1f} "
-              f"{r.contact_count[i]:>8d} {1e3 * r.penetration[i]:>7.2f} {str(bool(r.diverged[i])):>8}")
-    s = r.summary()
-    print(f"success rate {s['success_rate']:.3f} ({int(r.success.sum())}/{len(q)}), "
-          f"diverged {s['diverged']}, mean penetration {s['mean_penetration_mm']:.2f} mm")
-    if args.json:
-        Path(args.json).write_text(json.dumps({k: np.asarray(getattr(r, k)).tolist() for k in
-                                               ("success", "displacement", "contact_count",
-                                                "penetration", "diverged")}))
-    if args.render is not None:
-        vscene = make_scene(args.hand, args.object, visual=_has_visual_assets(scene.hand))
-        used = render_strip(vscene, rollout_trajectory(vscene, q[args.render]), args.out)
-        print(f"wrote {args.out} (grasp {args.render}, renderer {used})")
-    return 0
-
-
-def _has_visual_assets(hand) -> bool:
-    try:
-        hand.spec(visual=True).compile()
-        return True
-    except Exception:
-        return False
+    """``python -m mango_jax.sim``: the simulation test on a file of grasps
+    (:mod:`mango_jax.simtest.cli`)."""
+    from .simtest import cli
+    return cli.main(argv)
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ The holding grasp is a fixture found with the C path (barrett closed onto contac
 from a pre-grasp, experiments/sim_grasps.py); everything else is derived from it here.
 """
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,10 @@ from mango_jax import hands, sim
 
 FIXTURE = Path(__file__).parent / "fixtures" / "sim_hold_barrett_cube_medium.npz"
 HAND, OBJ = "barrett", "contactdb+cube_medium"
+# Labels of fixed batches from the MJX path as it was before one compilation per hand (code at
+# commit 944a6f0, per hand x object compilation): experiments/sim_compile_count.py record.
+BEFORE = Path(__file__).resolve().parent.parent / "experiments" / "results" / "sim_compile_before.json"
+OBJ_8HULLS = "ycb+mustard_bottle"
 
 
 @pytest.fixture(scope="module")
@@ -166,8 +171,35 @@ def test_each_hand_stable_through_protocol(hand):
     assert r.penetration[-1] > 0
 
 
-def test_mjx_agrees_with_c(scene, batch, res_c):
+@pytest.fixture(scope="module")
+def before():
+    rec = json.loads(BEFORE.read_text())
+    return {(c["hand"], c["object"]): c for c in rec["cases"]}
+
+
+@pytest.fixture(scope="module")
+def res_mjx(scene, batch):
+    """MJX on the module's batch, and how many compilations it added (0 or 1)."""
+    n0 = sim.mjx_compile_count()
     r = sim.evaluate(scene, None, batch, backend="mjx")
+    return r, sim.mjx_compile_count() - n0
+
+
+def _assert_as_before(r, ref):
+    """Same labels as the recorded per-object compilation. The penetration (one collision pass
+    at q) agrees to float rounding; the rollout's displacement and final contact count do not
+    bit for bit: 1400 steps of contact dynamics amplify rounding-level changes (padded hulls,
+    more constraint rows, the model as an argument instead of constants) to millimetres, as
+    much as moving the wrist by 1e-7 m or changing the batch size does on either code
+    (experiments/results/sim_compile.md, "Labels")."""
+    np.testing.assert_array_equal(r.success, ref["success"])
+    np.testing.assert_array_equal(r.diverged, ref["diverged"])
+    np.testing.assert_allclose(r.penetration, ref["penetration"], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(r.displacement, ref["displacement"], rtol=0.01, atol=0.01)
+
+
+def test_mjx_agrees_with_c(res_mjx, res_c):
+    r = res_mjx[0]
     np.testing.assert_array_equal(r.success, res_c.success)
     assert not r.diverged.any()
     np.testing.assert_allclose(r.penetration, res_c.penetration, atol=2e-3)
@@ -192,8 +224,127 @@ def test_ramped_closing_moves_the_targets_gradually(q_hold):
         sim.make_scene(HAND, OBJ, sim.SimConfig(ramp_time=2.0))
 
 
+def test_mjx_labels_as_before_on_the_same_inputs(res_mjx, batch, before):
+    """The padded object shape changes no label (1-hull cube in 8 slots) against the old
+    per-object compilation, on the same grasps; the C path is untouched."""
+    ref = before[(HAND, OBJ)]
+    np.testing.assert_array_equal(batch, np.asarray(ref["q"], np.float32))
+    _assert_as_before(res_mjx[0], ref["mjx"])
+
+
+def test_c_labels_as_before(res_c, before):
+    ref = before[(HAND, OBJ)]["c"]
+    np.testing.assert_array_equal(res_c.success, ref["success"])
+    np.testing.assert_allclose(res_c.displacement, ref["displacement"], rtol=0, atol=1e-6)
+
+
+def test_mjx_one_compilation_serves_two_objects(res_mjx, before):
+    """A second object (8 hulls against the cube's 1) runs on the first one's compilation,
+    with the labels the old per-object compilation gave it."""
+    assert res_mjx[1] <= 1
+    ref = before[(HAND, OBJ_8HULLS)]
+    other = sim.make_scene(HAND, OBJ_8HULLS)
+    assert other.n_hulls == 8 and ref["n_hulls"] == 8
+    n0 = sim.mjx_compile_count()
+    assert n0 >= 1
+    r = sim.evaluate(other, None, np.asarray(ref["q"], np.float32), backend="mjx")
+    assert sim.mjx_compile_count() == n0
+    _assert_as_before(r, ref["mjx"])
+
+
+def _hull_convex(obj, k=None):
+    """MJX convex data of hull k of an object (None: its hull with the fewest vertices)."""
+    import mujoco
+    from mujoco.mjx._src import mesh
+    from mango_jax import objects
+    hulls = objects.convex_decomposition(objects.load_object(obj))
+    h = hulls[k] if k is not None else min(hulls, key=lambda h: len(h.vertices))
+    spec = mujoco.MjSpec()
+    spec.add_mesh(name="h", uservert=np.asarray(h.vertices, np.float32).ravel(),
+                  userface=np.asarray(h.faces, np.int32).ravel())
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="h")
+    return mesh.convex(spec.compile(), 0)
+
+
+def test_padded_hull_collides_exactly_as_the_original():
+    """pad_convex only repeats entries, which MJX's colliders (max/argmax, first-index ties) never
+    see: sphere and capsule against a hull give bit-identical contacts padded or not, a box the
+    same contacts to float32 rounding."""
+    import jax
+    import jax.numpy as jnp
+    from mujoco.mjx._src import collision_convex as cc
+    from mujoco.mjx._src import mesh
+    from mujoco.mjx._src.collision_types import ConvexInfo, GeomInfo
+    from mango_jax.simtest import mjx_batch
+
+    orig = _hull_convex(OBJ_8HULLS)     # 26 vertices, 36 faces (triangles and quads), 58 edges
+    assert len(orig.vert) >= 8 and len(orig.face) < 60 and len(orig.edge) < 90
+    assert orig.face.shape[1] < 20
+    padded = mjx_batch.pad_convex(orig, mjx_batch.DEFAULT_PAD)
+    assert padded.vert.shape == (32, 3) and padded.face.shape == (60, 20, 3)
+    rng = np.random.default_rng(0)
+    n = 64
+    centre = np.asarray(orig.vert).mean(0)
+    rad = np.abs(np.asarray(orig.vert) - centre).max()
+    pos = jnp.asarray(centre + rng.uniform(-1.2, 1.2, (n, 3)) * rad, jnp.float32)
+    quat = rng.normal(size=(n, 4))
+    mat = jnp.asarray(np.stack([_quat_mat(x / np.linalg.norm(x)) for x in quat]), jnp.float32)
+    size = jnp.asarray(np.c_[rng.uniform(0.2, 0.6, (n, 2)) * rad, rng.uniform(0.2, 0.6, n) * rad],
+                       jnp.float32)
+    eye, zero = jnp.eye(3), jnp.zeros(3)
+
+    def hull(c):
+        return ConvexInfo(zero, eye, jnp.ones(3), c.vert, c.face, c.face_normal, c.edge,
+                          c.edge_face_normal)
+
+    @jax.jit
+    def contacts(c):
+        h = hull(c)
+        g = GeomInfo(pos, mat, size)
+        sph = jax.vmap(lambda gi: cc._sphere_convex(gi, h))(g)
+        cap = jax.vmap(lambda gi: cc._capsule_convex(gi, h))(g)
+        box = mesh.box(g)
+        box_axes = jax.tree_util.tree_map(lambda x: None, box).replace(pos=0, mat=0, size=0, face=0, vert=0)
+        bx = jax.vmap(lambda b: cc._convex_convex(b, h), in_axes=(box_axes,))(box)
+        return sph, cap, bx
+
+    a, b = contacts(orig), contacts(padded)
+    for x, y in zip(jax.tree_util.tree_leaves(a[:2]), jax.tree_util.tree_leaves(b[:2])):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))      # sphere, capsule: bits
+    # box: the same faces clipped (equal normals and penetrating set); depths and points differ
+    # by float32 rounding only (~1e-9 m: XLA's arithmetic on polygons of 20 vs 4 vertices)
+    np.testing.assert_array_equal(np.asarray(a[2][2]), np.asarray(b[2][2]))
+    np.testing.assert_array_equal(np.asarray(a[2][0]) < 0, np.asarray(b[2][0]) < 0)
+    for x, y in zip(a[2][:2], b[2][:2]):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=0, atol=1e-7)
+    # the poses do touch the hull: sphere, capsule and box each penetrate in some
+    for dist in (a[0][0], a[1][0], a[2][0]):
+        assert (np.asarray(dist) < 0).any()
+
+
+def _quat_mat(q):
+    import mujoco
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, q)
+    return m.reshape(3, 3)
+
+
+def test_padded_shape_bounds_and_errors():
+    from mango_jax.simtest import mjx_batch
+    pad = mjx_batch.DEFAULT_PAD
+    assert (pad.n_hulls, pad.n_vert, pad.n_face, pad.face_vert, pad.n_edge) == (8, 32, 60, 20, 90)
+    with pytest.raises(ValueError, match="slots"):
+        mjx_batch.HullPad(n_hulls=0).check(1, OBJ)
+    with pytest.raises(ValueError, match="exceeds"):
+        mjx_batch.pad_convex(_hull_convex(OBJ), mjx_batch.HullPad(n_vert=4))
+
+
 def test_ramped_closing_mjx_matches_c(q_hold):
-    ramped = sim.make_scene(HAND, OBJ, dataclasses.replace(sim.SimConfig(), ramp_time=0.6, chunk=1))
+    # A 1-slot padded shape (the cube has 1 hull) keeps this compilation as cheap as the cube's
+    # own; the default 8-slot shape is exercised above.
+    from mango_jax.simtest import mjx_batch
+    ramped = sim.make_scene(HAND, OBJ, dataclasses.replace(sim.SimConfig(), ramp_time=0.6, chunk=1),
+                            pad=mjx_batch.HullPad(n_hulls=1))
     c = sim.evaluate(ramped, None, q_hold, backend="c", nthread=1)
     m = sim.evaluate(ramped, None, q_hold, backend="mjx")
     np.testing.assert_array_equal(m.success, c.success)

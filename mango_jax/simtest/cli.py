@@ -1,0 +1,65 @@
+"""CLI of the simulation test: ``python -m mango_jax.sim --hand H --object O --grasps G.npz``."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import hands as hands_lib
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..sim import evaluate, make_scene, render_strip, rollout_trajectory
+    p = argparse.ArgumentParser(prog="python -m mango_jax.sim",
+                                description="Run the grasp simulation test on a file of grasps.")
+    p.add_argument("--hand", required=True, help="converted hand name (hands_mjcf/<hand>)")
+    p.add_argument("--object", required=True, help="object: dataset+name or a mesh path")
+    p.add_argument("--grasps", required=True, help=".npz with q [B, Q]")
+    p.add_argument("--backend", default="auto", choices=["auto", "mjx", "c"])
+    p.add_argument("--render", type=int, default=None, metavar="I",
+                   help="render grasp I's rollout as an image strip")
+    p.add_argument("--out", default="sim_rollout.png", help="image path for --render")
+    p.add_argument("--json", default=None, help="write per-grasp results here")
+    args = p.parse_args(argv)
+    try:
+        with np.load(args.grasps) as z:
+            if "q" not in z:
+                raise ValueError(f"{args.grasps} has no array 'q' (keys: {list(z.keys())})")
+            q = z["q"]
+        scene = make_scene(args.hand, args.object)
+        t = time.perf_counter()
+        r = evaluate(scene, None, q, backend=args.backend)
+        dt = time.perf_counter() - t
+    except (ValueError, KeyError, FileNotFoundError, hands_lib.HandError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"{args.hand} / {args.object}: {len(q)} grasps, backend {r.backend}, {dt:.1f} s "
+          f"({len(q) / dt:.1f} grasps/s), step {scene.cfg.timestep * 1e3:g} ms")
+    print(f"{'i':>4} {'success':>7} {'disp_mm':>8} {'contacts':>8} {'pen_mm':>7} {'diverged':>8}")
+    for i in range(len(q)):
+        print(f"{i:>4} {str(bool(r.success[i])):>7} {1e3 * min(r.displacement[i], 9.99):>8.1f} "
+              f"{r.contact_count[i]:>8d} {1e3 * r.penetration[i]:>7.2f} {str(bool(r.diverged[i])):>8}")
+    s = r.summary()
+    print(f"success rate {s['success_rate']:.3f} ({int(r.success.sum())}/{len(q)}), "
+          f"diverged {s['diverged']}, mean penetration {s['mean_penetration_mm']:.2f} mm")
+    if args.json:
+        Path(args.json).write_text(json.dumps({k: np.asarray(getattr(r, k)).tolist() for k in
+                                               ("success", "displacement", "contact_count",
+                                                "penetration", "diverged")}))
+    if args.render is not None:
+        vscene = make_scene(args.hand, args.object, visual=_has_visual_assets(scene.hand))
+        used = render_strip(vscene, rollout_trajectory(vscene, q[args.render]), args.out)
+        print(f"wrote {args.out} (grasp {args.render}, renderer {used})")
+    return 0
+
+
+def _has_visual_assets(hand) -> bool:
+    try:
+        hand.spec(visual=True).compile()
+        return True
+    except Exception:
+        return False

@@ -1,0 +1,242 @@
+"""MJX path of the simulation test: one compiled rollout per hand, the object passed as data.
+
+``jax.jit`` keys its cache on an ``mjx.Model``'s static fields (its numpy arrays and ints: geom
+types and contact bits, which fix MJX's collision groups; the mesh arrays; sizes) and bakes
+them into the compiled function; the model's jax arrays (geom poses and sizes, masses and
+inertias, the convex data MJX's colliders read, ...) are data. The object therefore enters as
+data once every object's model has the same static fields:
+
+- **hull slots**: the object body carries exactly ``HullPad.n_hulls`` mesh geoms with the
+  same contact bits. An object with fewer hulls fills the rest with a placeholder (a 1 cm
+  tetrahedron) placed ``PARK_DISTANCE`` from its body, where no hand geom ever reaches it
+  (its contacts always have positive distance, so they never become active constraints).
+- **convex data** (``Model._impl.mesh_convex``: vertices, polygon faces, face normals, edges,
+  the faces' normals at each edge) of every slot padded to one shape by repeating the last
+  entry (MJX pads a hull's polygons to one vertex count the same way). MJX's convex colliders
+  read these through max / argmax / argmin, which a repeated entry cannot change (ties go to
+  the first, real, entry): against a sphere or capsule a padded hull gives bit-identical
+  contacts, against a box the same contacts with depths and points to float32 rounding (~1e-9
+  m; XLA's arithmetic on the box's polygons padded to 20 vertices instead of the hull's own
+  count). tests/test_sim.py checks both.
+  The one exception: ``convex_convex`` (box against hull) orders the pair by vertex count,
+  a static choice; a hull with fewer vertices than a box (8) is swapped there before padding
+  and not after (3 hulls of 549, the training set's pyramids; none in the test split).
+- **static mesh arrays** (``mesh_vert``, ``mesh_graph``, ... which MJX reads only inside
+  ``put_model``, to build the convex data above) and frame flags that MJX does not read
+  (``body_sameframe``, ``geom_sameframe``) come from a template scene of the same hand whose
+  slots all hold the placeholder. :func:`object_model` checks that no other static field
+  differs from the template's, so a field MJX does read can never be silently replaced.
+
+:func:`rollout` is one module-level jitted function; its static arguments are the protocol
+(``SimConfig``) and the hand's indices, so its cache holds one compilation per hand, config
+and chunk size, shared by every object of the padded shape (``compile_count``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+from mujoco.mjx._src import mesh as mjx_mesh
+from mujoco.mjx._src.types import ConvexMesh
+
+from .. import objects as objects_lib
+from .. import sim
+
+from .padding import DEFAULT_PAD, MAX_FACE_VERTICES, PARK_DISTANCE, HullPad  # noqa: F401
+
+assert MAX_FACE_VERTICES == mjx_mesh._MAX_HULL_FACE_VERTICES, "MJX changed its polygon bound"
+
+# Static fields that may differ between objects of one padded shape (read by MJX only in
+# put_model, or not at all); every other static field must equal the template's.
+_OBJECT_STATIC_PREFIXES = ("mesh_", "nmesh")
+_OBJECT_STATIC = {"body_sameframe", "geom_sameframe", "signature",
+                  "_impl.geom_rbound_hfield"}     # a copy of geom_rbound, read for hfields only
+
+
+def pad_convex(c: ConvexMesh, pad: HullPad, name: str = "hull") -> ConvexMesh:
+    """One hull's MJX convex data padded to ``pad``'s shape by repeating the last vertex, face,
+    polygon vertex and edge (see the module docstring for why results are unchanged)."""
+    vert, face, fn, edge, efn = (np.asarray(x) for x in
+                                 (c.vert, c.face, c.face_normal, c.edge, c.edge_face_normal))
+    have = dict(n_vert=len(vert), n_face=len(face), face_vert=face.shape[1], n_edge=len(edge))
+    over = {k: v for k, v in have.items() if v > getattr(pad, k)}
+    if over:
+        raise ValueError(f"{name}: convex data {have} exceeds the padded shape {pad} in {over}")
+    grow = lambda n, k: (0, getattr(pad, k) - n)
+    vert = np.pad(vert, (grow(len(vert), "n_vert"), (0, 0)), "edge")
+    face = np.pad(face, (grow(len(face), "n_face"), grow(face.shape[1], "face_vert"), (0, 0)), "edge")
+    fn = np.pad(fn, (grow(len(fn), "n_face"), (0, 0)), "edge")
+    edge = np.pad(edge, (grow(len(edge), "n_edge"), (0, 0)), "edge")
+    efn = np.pad(efn, (grow(len(efn), "n_edge"), (0, 0), (0, 0)), "edge")
+    return ConvexMesh(*(jnp.asarray(x, getattr(c, f).dtype) for x, f in
+                        zip((vert, face, fn, edge, efn),
+                            ("vert", "face", "face_normal", "edge", "edge_face_normal"))))
+
+
+def _put_padded(m: mujoco.MjModel, pad: HullPad, name: str):
+    """mjx.put_model of a padded scene model, its hull slots' convex data padded to ``pad``."""
+    mx = mjx.put_model(m)
+    ob = m.body(sim.OBJECT_BODY).id
+    slots = np.flatnonzero(m.geom_bodyid == ob)
+    slots = slots[m.geom_type[slots] == mujoco.mjtGeom.mjGEOM_MESH]
+    slots = slots[(m.geom_contype[slots] | m.geom_conaffinity[slots]) > 0]
+    if len(slots) != pad.n_hulls:
+        raise RuntimeError(f"{name}: {len(slots)} colliding hull geoms, expected {pad.n_hulls}")
+    convex = list(mx._impl.mesh_convex)
+    for k, g in enumerate(slots):
+        mid = int(m.geom_dataid[g])
+        convex[mid] = pad_convex(convex[mid], pad, f"{name} hull {k}")
+    return mx.replace(_impl=mx._impl.replace(mesh_convex=tuple(convex)))
+
+
+def _static_fields(x, prefix: str = "") -> dict:
+    """name -> value of every static (non-jax-array) field of an MJX pytree node, nested."""
+    out = {}
+    for f in dataclasses.fields(x):
+        v, name = getattr(x, f.name), prefix + f.name
+        if isinstance(v, jax.Array) or v is None:
+            continue
+        if dataclasses.is_dataclass(v):
+            out.update(_static_fields(v, name + "."))
+        elif isinstance(v, tuple) and any(dataclasses.is_dataclass(e) for e in v):
+            for i, e in enumerate(v):
+                if e is not None:
+                    out.update(_static_fields(e, f"{name}[{i}]."))
+        else:
+            out[name] = v
+    return out
+
+
+def _equal(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        return a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a, b)
+    return type(a) is type(b) and a == b
+
+
+def static_differences(mx_a, mx_b) -> list[str]:
+    """Names of the static fields in which two MJX models differ."""
+    a, b = _static_fields(mx_a), _static_fields(mx_b)
+    return sorted(k for k in a.keys() | b.keys()
+                  if k not in a or k not in b or not _equal(a[k], b[k]))
+
+
+def _object_static(name: str) -> bool:
+    return name.startswith(_OBJECT_STATIC_PREFIXES) or name in _OBJECT_STATIC
+
+
+_TEMPLATES: dict = {}
+
+
+def template(hand, cfg: sim.SimConfig, pad: HullPad = DEFAULT_PAD):
+    """(template mjx.Model, its treedef, its leaves' shapes) of a hand: the padded scene with
+    every slot the placeholder. Built once per hand, config and padded shape."""
+    key = (hand.name, int(hand.mj_model.signature), hand.nq, cfg, pad)
+    if key not in _TEMPLATES:
+        mp = objects_lib.MassProperties(volume=1e-4, mass=0.05, com=np.full(3, 1e-3),
+                                        inertia=np.eye(3) * 1e-5)
+        m = sim.scene_model(hand, mp, [], cfg, n_slots=pad.n_hulls)
+        mx = _put_padded(m, pad, f"{hand.name} template")
+        leaves, treedef = jax.tree_util.tree_flatten(mx)
+        _TEMPLATES[key] = (mx, treedef, [(x.shape, x.dtype) for x in leaves])
+    return _TEMPLATES[key]
+
+
+def object_model(scene):
+    """The MJX model of a scene in its hand's padded shape: the object's geometry, mass and
+    inertia are in its jax arrays, its static fields are the hand's template's, so every
+    object of the shape shares one compiled :func:`rollout`."""
+    pad = scene.pad
+    pad.check(scene.n_hulls, scene.obj_name)
+    m = sim.scene_model(scene.hand, scene.mass_props, scene.hulls, scene.cfg, n_slots=pad.n_hulls)
+    mx = _put_padded(m, pad, scene.obj_name)
+    t_mx, t_def, t_shapes = template(scene.hand, scene.cfg, pad)
+    bad = [k for k in static_differences(mx, t_mx) if not _object_static(k)]
+    if bad:
+        raise RuntimeError(f"{scene.obj_name}: static model fields {bad} differ from the hand's "
+                           "template; the padded scene would need its own compilation")
+    leaves, treedef = jax.tree_util.tree_flatten(mx)
+    shapes = [(x.shape, x.dtype) for x in leaves]
+    if treedef.num_leaves != t_def.num_leaves or shapes != t_shapes:
+        raise RuntimeError(f"{scene.obj_name}: padded model arrays differ in shape from the template")
+    return jax.tree_util.tree_unflatten(t_def, leaves)
+
+
+# ----------------------------------------------------------------------------- rollout
+
+@functools.partial(jax.jit, static_argnames=("cfg", "ob", "act_qadr"))
+def rollout(mx, force, qpos0, ctrl, qpen, *, cfg: sim.SimConfig, ob: int, act_qadr: tuple):
+    """mx: padded scene model; force [6, 3] push forces (N); qpos0 [B, nq], ctrl [B, nu],
+    qpen [B, nq] (pose for penetration) -> dict com [B, 7, 3], bad [B], ncon [B], pen [B]."""
+    forces = jnp.concatenate([jnp.zeros((1, 3)), force])                          # [7, 3]
+    closing = jnp.arange(7) == 0
+    steps = np.array([cfg.close_steps] + [cfg.push_steps] * 6)
+    if not np.all(steps == steps[0]):
+        raise ValueError("the MJX path needs close_time == push_time (one scan length)")
+    n = int(steps[0])
+    d0 = mjx.make_data(mx)
+    qadr = jnp.asarray(np.asarray(act_qadr, np.int32))
+
+    def contacts(d):
+        return d._impl.contact.dist
+
+    def one(qpos, u, qp):
+        dp = mjx.collision(mx, mjx.kinematics(mx, d0.replace(qpos=qp)))
+        pen = jnp.maximum(0.0, -jnp.min(contacts(dp), initial=jnp.inf))
+        u0 = qpos[qadr]
+        d = d0.replace(qpos=qpos, ctrl=u)
+
+        def phase(carry, xs):
+            f, is_close = xs
+            d, bad = carry
+            xfrc = jnp.zeros_like(d.xfrc_applied).at[ob, :3].set(f)
+            d = d.replace(xfrc_applied=xfrc)
+
+            def step(i, c):
+                d, bad = c
+                if cfg.ramp_time > 0:
+                    a = jnp.where(is_close, sim._ramp(cfg, i.astype(jnp.float32), jnp), 1.0)
+                    d = d.replace(ctrl=u0 + a * (u - u0))
+                d = mjx.step(mx, d)
+                bad = bad | ~jnp.all(jnp.isfinite(d.qpos)) | (jnp.max(jnp.abs(d.qvel)) > cfg.diverge_speed)
+                return d, bad
+
+            d, bad = jax.lax.fori_loop(0, n, step, (d, bad))
+            return (d, bad), d.xipos[ob]
+
+        (d, bad), com = jax.lax.scan(phase, (d, jnp.zeros((), bool)), (forces, closing))
+        dist = contacts(d)
+        ncon = jnp.sum(dist <= 0.0)
+        return dict(com=com, bad=bad, ncon=ncon, pen=pen)
+
+    return jax.vmap(one)(qpos0, ctrl, qpen)
+
+
+def compile_count() -> int:
+    """Compilations :func:`rollout` holds (one per hand x config x chunk size)."""
+    return rollout._cache_size()
+
+
+def run(scene, qpos0, ctrl, qpen) -> dict:
+    """The MJX path of ``sim.evaluate``: chunks of ``cfg.chunk`` grasps (the last one padded so
+    one compilation serves every chunk) -> dict of host arrays, as ``sim._run_c``."""
+    cfg, mx = scene.cfg, scene.mjx_model
+    B, chunk = len(qpos0), min(cfg.chunk, len(qpos0))
+    dt = mx.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
+    force = jnp.asarray(sim.PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, dt)
+    static = dict(cfg=cfg, ob=scene.obj_body, act_qadr=tuple(int(i) for i in scene.act_qadr))
+    out = []
+    for s in range(0, B, chunk):
+        sl = slice(s, s + chunk)
+        a, b, c = qpos0[sl], ctrl[sl], qpen[sl]
+        pad = chunk - len(a)
+        if pad:
+            a, b, c = (np.concatenate([x, np.repeat(x[-1:], pad, 0)]) for x in (a, b, c))
+        r = rollout(mx, force, *(jnp.asarray(x, dt) for x in (a, b, c)), **static)
+        out.append({k: np.asarray(v)[:chunk - pad] for k, v in r.items()})
+    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}
