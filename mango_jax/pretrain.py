@@ -44,6 +44,7 @@ from jax.scipy.spatial.transform import Rotation
 from . import assets, hands, kinematics
 from . import config as _config
 from .config import apply_overrides, config_to_dict
+from .runs import check_resumable, checkpoint_manager, restore_latest
 from .fileio import atomic_write
 from .robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame, RobotEncoder,
                             chain_code, chain_index, contact_weights, kin_loss, match_ranks,
@@ -330,32 +331,6 @@ def term_grad_norms(params: dict, batch: PairBatch, cfg: PretrainConfig) -> dict
 
 # ------------------------------------------------------------------------------------ loop
 
-def _checkpoint_manager(workdir: Path, cfg: PretrainConfig):
-    import orbax.checkpoint as ocp
-    # Synchronous saves: the state's buffers are donated to the next step right after saving.
-    options = ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints, create=True,
-                                           enable_async_checkpointing=False)
-    return ocp.CheckpointManager((workdir / "checkpoints").resolve(), options=options)
-
-
-def _check_resumable(workdir: Path, cfg: PretrainConfig) -> None:
-    path = workdir / "config.json"
-    if not path.is_file():
-        return
-    old = json.loads(path.read_text())
-    new = json.loads(json.dumps(config_to_dict(cfg)))
-    diff = sorted(k for k in set(old) | set(new) if k not in _RESUMABLE and old.get(k) != new.get(k))
-    if diff:
-        raise ValueError(f"{workdir} holds a run with a different config (differs in {diff}); "
-                         "resume with the same settings or pass a new --workdir")
-
-
-def _restore(mngr, target: TrainState) -> TrainState:
-    import orbax.checkpoint as ocp
-    step = mngr.latest_step()
-    return mngr.restore(step, args=ocp.args.StandardRestore(target))
-
-
 def _to_host(metrics: dict) -> dict:
     return {k: float(v) for k, v in jax.device_get(metrics).items()}
 
@@ -373,7 +348,7 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
 
     workdir = Path(workdir)
     names = training_hands(cfg)
-    _check_resumable(workdir, cfg)
+    check_resumable(workdir, cfg, _RESUMABLE)
     atomic_write(workdir / "config.json", json.dumps(config_to_dict(cfg), indent=1) + "\n")
 
     samplers = [make_sampler(hands.load_hand(n), cfg) for n in names]
@@ -384,10 +359,10 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
     key = jax.random.key(cfg.seed)
     k_init, k_data = jax.random.split(key)
     state = init_state(k_init, cfg, n_kp.pop())
-    mngr = _checkpoint_manager(workdir, cfg)
+    mngr = checkpoint_manager(workdir, cfg.keep_checkpoints)
     resumed = mngr.latest_step() is not None
     if resumed:
-        state = _restore(mngr, state)
+        state = restore_latest(mngr, state)
     start = int(state.step)
     step_fn = make_train_step(cfg)
     log_path = workdir / "metrics.jsonl"
@@ -457,7 +432,7 @@ def load_checkpoint(workdir: str | os.PathLike, step: int | None = None) -> tupl
         raise FileNotFoundError(f"{workdir / 'config.json'} not found; is {workdir} a pretrain "
                                 "workdir (python -m mango_jax.pretrain train --workdir ...)?")
     cfg = config_from_dict(json.loads((workdir / "config.json").read_text()))
-    mngr = _checkpoint_manager(workdir, cfg)
+    mngr = checkpoint_manager(workdir, cfg.keep_checkpoints)
     step = mngr.latest_step() if step is None else step
     if step is None:
         raise FileNotFoundError(f"no checkpoint under {workdir / 'checkpoints'}; train first")
@@ -574,6 +549,7 @@ def write_eval_record(results: dict[str, dict[str, dict]], path, command: str, d
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    command = "python -m mango_jax pretrain " + " ".join(argv)
     cmd = argv.pop(0) if argv and argv[0] in ("train", "evaluate", "export") else "train"
     p = argparse.ArgumentParser(
         prog=f"python -m mango_jax.pretrain {cmd}",
@@ -588,6 +564,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="evaluate: 0 = independent configuration pairs (default protocol); "
                         "> 0 = q2's wrist within this angle (rad) of q1's")
     p.add_argument("--record", default=None, help="evaluate: also write a results record here")
+    p.add_argument("--release", action="append", default=None,
+                   help="evaluate: a release file (robot_encoder.msgpack) instead of a workdir")
     p.add_argument("--no-progress", action="store_true")
     args, rest = p.parse_known_args(argv)
     try:
@@ -605,20 +583,26 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(summary), flush=True)
         elif cmd == "evaluate":
             results = {}
-            for wd in workdirs:
-                cfg, params, step = load_checkpoint(wd)
+            runs = [("release", r) for r in args.release or []] + \
+                [("workdir", w) for w in (args.workdir or ([] if args.release else workdirs))]
+            for kind, src in runs:
+                if kind == "release":
+                    cfg, params = load_release(src)
+                    step = "release"
+                else:
+                    cfg, params, step = load_checkpoint(src)
                 cfg = apply_overrides(cfg, overrides)
                 res = evaluate(params, cfg, n_pairs=args.pairs, pair_max_angle=args.pair_max_angle)
-                name = f"{Path(wd).name} (step {step}{', no_kin' if cfg.no_kin else ''})"
+                name = f"{Path(src).name} (step {step}{', no_kin' if cfg.no_kin else ''})"
                 results[name] = res
                 tag = "" if args.pair_max_angle == 0 else f"_pair{args.pair_max_angle:g}"
-                atomic_write(Path(wd) / f"eval{tag}.json", json.dumps(res, indent=1) + "\n")
+                if kind == "workdir":
+                    atomic_write(Path(src) / f"eval{tag}.json", json.dumps(res, indent=1) + "\n")
             print(format_table(results), flush=True)
             if args.out:
                 atomic_write(Path(args.out), json.dumps(results, indent=1) + "\n")
             if args.record:
-                write_eval_record(results, args.record, "python -m mango_jax pretrain evaluate "
-                                  + " ".join(f"--workdir {w}" for w in workdirs),
+                write_eval_record(results, args.record, command,
                                   jax.devices()[0].device_kind)
         else:
             if not args.out:

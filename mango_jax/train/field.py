@@ -40,6 +40,7 @@ import optax
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
 from mango_jax import assets, config as config_lib, fields, handmodel, pretrain
+from mango_jax.runs import check_resumable, checkpoint_manager, restore_latest
 from mango_jax.dataset import field_data as fd
 from mango_jax.fileio import atomic_write
 from mango_jax.nets.field_net import FieldNet, FieldNetConfig
@@ -291,37 +292,6 @@ def _replicate(tree, mesh: Mesh):
     return jax.device_put(tree, NamedSharding(mesh, P()))
 
 
-def _checkpoint_manager(workdir: Path, cfg: FieldTrainConfig):
-    import orbax.checkpoint as ocp
-    options = ocp.CheckpointManagerOptions(max_to_keep=cfg.keep_checkpoints, create=True,
-                                           enable_async_checkpointing=False)
-    return ocp.CheckpointManager((workdir / "checkpoints").resolve(), options=options)
-
-
-def _check_resumable(workdir: Path, cfg: FieldTrainConfig) -> None:
-    path = workdir / "config.json"
-    if not path.is_file():
-        return
-    old = json.loads(path.read_text())
-    new = json.loads(json.dumps(config_lib.config_to_dict(cfg)))
-    diff = sorted(k for k in set(old) | set(new) if k not in _RESUMABLE and old.get(k) != new.get(k))
-    if diff:
-        raise ValueError(f"{workdir} holds a run with a different config (differs in {diff}); "
-                         "resume with the same settings or pass a new --workdir")
-
-
-def restore_latest(mngr, target: TrainState) -> TrainState:
-    """The newest checkpoint that restores; a corrupt one is skipped (and said so)."""
-    import orbax.checkpoint as ocp
-    for step in sorted(mngr.all_steps(), reverse=True):
-        try:
-            return mngr.restore(step, args=ocp.args.StandardRestore(target))
-        except Exception as e:  # noqa: BLE001 - orbax raises many types for a damaged step
-            print(f"checkpoint {step} could not be restored ({type(e).__name__}: {e}); "
-                  "trying an older one", file=sys.stderr)
-    raise ValueError(f"no checkpoint under {mngr.directory} could be restored; remove it to start over")
-
-
 def init_state(key: jax.Array, cfg: FieldTrainConfig, data: FieldData, steps: int) -> TrainState:
     n = data.hands[0].n_keypoints
     g = data.prims.mu.shape[1]
@@ -362,7 +332,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
 
     validate(cfg)
     workdir = Path(workdir)
-    _check_resumable(workdir, cfg)
+    check_resumable(workdir, cfg, _RESUMABLE)
     data = load_data(cfg)
     steps = total_steps(cfg, data.n_train)
     workdir.mkdir(parents=True, exist_ok=True)
@@ -371,7 +341,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
     key = jax.random.key(cfg.seed)
     k_init, k_data, k_loss = jax.random.split(key, 3)
     state = init_state(k_init, cfg, data, steps)
-    mngr = _checkpoint_manager(workdir, cfg)
+    mngr = checkpoint_manager(workdir, cfg.keep_checkpoints)
     resumed = mngr.latest_step() is not None
     if resumed:
         state = restore_latest(mngr, state)
@@ -454,7 +424,7 @@ def load_checkpoint(workdir: str | os.PathLike) -> tuple[FieldTrainConfig, Any, 
     cfg = config_lib.config_from_dict(json.loads((workdir / "config.json").read_text()), FieldTrainConfig)
     data = load_data(cfg)
     steps = total_steps(cfg, data.n_train)
-    mngr = _checkpoint_manager(workdir, cfg)
+    mngr = checkpoint_manager(workdir, cfg.keep_checkpoints)
     if mngr.latest_step() is None:
         raise FileNotFoundError(f"no checkpoint under {workdir / 'checkpoints'}; train first")
     state = restore_latest(mngr, init_state(jax.random.key(0), cfg, data, steps))

@@ -1,0 +1,44 @@
+"""Run directories shared by the training stages: orbax checkpoints, resumability, fallback."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from mango_jax.config import config_to_dict
+
+
+def checkpoint_manager(workdir: Path, keep: int):
+    """Synchronous orbax manager for ``<workdir>/checkpoints`` (a state's buffers are donated to
+    the next step right after saving, so saves must not run in the background)."""
+    import orbax.checkpoint as ocp
+    options = ocp.CheckpointManagerOptions(max_to_keep=keep, create=True,
+                                           enable_async_checkpointing=False)
+    return ocp.CheckpointManager((Path(workdir) / "checkpoints").resolve(), options=options)
+
+
+def check_resumable(workdir: Path, cfg, resumable: set[str]) -> None:
+    """Raise ValueError if ``workdir`` holds a run whose config differs from ``cfg`` outside the
+    ``resumable`` fields."""
+    path = Path(workdir) / "config.json"
+    if not path.is_file():
+        return
+    old = json.loads(path.read_text())
+    new = json.loads(json.dumps(config_to_dict(cfg)))
+    diff = sorted(k for k in set(old) | set(new) if k not in resumable and old.get(k) != new.get(k))
+    if diff:
+        raise ValueError(f"{workdir} holds a run with a different config (differs in {diff}); "
+                         "resume with the same settings or pass a new --workdir")
+
+
+def restore_latest(mngr, target):
+    """The newest checkpoint that restores into ``target``'s structure; a damaged one is skipped
+    with a message. Raises ValueError when none restores."""
+    import orbax.checkpoint as ocp
+    for step in sorted(mngr.all_steps(), reverse=True):
+        try:
+            return mngr.restore(step, args=ocp.args.StandardRestore(target))
+        except Exception as e:  # noqa: BLE001 - orbax raises many types for a damaged step
+            print(f"checkpoint {step} could not be restored ({type(e).__name__}: {e}); "
+                  "trying an older one", file=sys.stderr)
+    raise ValueError(f"no checkpoint under {mngr.directory} could be restored; remove it to start over")
