@@ -1,0 +1,205 @@
+"""Table I (paper Sec. IV-B): the released field model on the test splits, judged by the simulation test.
+
+Per (hand, split, object, seed): ``n_per_object`` grasps by :func:`mango_jax.api.synthesize` (one
+compilation per hand), judged by every backend in ``backends`` (MuJoCo C on CPU threads; MJX where a
+GPU is), written atomically to ``<out>/<hand>/<split>/<object>_s<seed>.npz``; existing files are
+skipped, so a killed run resumes. :func:`table` reads them back: success mean +- std over seeds (the
+mean over objects per seed), diversity (std of each joint over successes, averaged over joints, rad),
+penetration at the predicted pose (mm), synthesis time per grasp and grasps/s.
+
+    python -m mango_jax eval run --out runs/eval [--config.n_per_object=100 --config.seeds=0,1,2]
+    python -m mango_jax eval table --out runs/eval
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import json
+import sys
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from mango_jax import api, assets, config as config_lib, graspdata, handmodel, hands, pretrain, sim
+from mango_jax.fileio import atomic_write
+from mango_jax.optim import RealiseConfig
+
+SPLITS = ("cmap.test", "ycb_novel.test")
+# The paper's Table I (Isaac Gym, CMAP data), for orientation only: a different simulator and data.
+PAPER_ROWS = {"MANGO-Grasp (paper)": {"cmap.test": (97.59, 84.17), "ycb_novel.test": (89.47, 81.47)},
+              "DRO (paper)": {"cmap.test": (87.78, 70.70), "ycb_novel.test": (75.40, 64.90)},
+              "TRO (paper)": {"cmap.test": (94.21, 39.33), "ycb_novel.test": (81.23, 24.98)}}
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    splits: tuple[str, ...] = SPLITS
+    hands: tuple[str, ...] = ()          # default: seen + unseen hands of the split file
+    n_per_object: int = 100              # paper
+    seeds: tuple[int, ...] = (0, 1, 2)   # paper: 3 runs
+    objects_limit: int = 0               # first N objects per split (0 = all)
+    backends: tuple[str, ...] = ("c",)   # judges: "c" and/or "mjx"
+    nthread: int = 0                     # MuJoCo C threads (0 = all cores)
+    release: str = ""                    # field-model release ("" = the package's)
+    realise: RealiseConfig = RealiseConfig()
+
+
+def eval_hands(cfg: EvalConfig) -> list[str]:
+    return list(cfg.hands) or pretrain.split_hands("seen") + pretrain.split_hands("unseen")
+
+
+def result_path(out: Path, hand: str, split: str, obj: str, seed: int) -> Path:
+    return Path(out) / hand / split / f"{obj}_s{seed}.npz"
+
+
+def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
+    """Synthesise and judge every missing (hand, split, object, seed); returns counts and times."""
+    from tqdm import tqdm
+    from mango_jax.train import field as field_train
+
+    out = Path(out)
+    for b in cfg.backends:
+        if b not in ("c", "mjx"):
+            raise ValueError(f"config backends: {b!r} is not 'c' or 'mjx'")
+    config_lib.validate_positive(cfg, ("n_per_object",))
+    jobs = [(h, s, o, seed) for h in eval_hands(cfg) for s in cfg.splits
+            for o in assets.split_objects(s)[:cfg.objects_limit or None] for seed in cfg.seeds]
+    todo = [j for j in jobs if not result_path(out, *j).is_file()]
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(out / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
+    if not todo:
+        return dict(jobs=len(jobs), done=0)
+    fm = field_train.load_release(cfg.release or field_train.RELEASE)
+    synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
+    rcfg = dataclasses.replace(cfg.realise, field=fm.cfg.fields)
+    stats = dict(jobs=len(jobs), done=0, synth_s=0.0, judge_s=0.0)
+    bar = tqdm(todo, disable=not progress, dynamic_ncols=True, desc="eval")
+    cur = (None, None)
+    for hand, split, obj, seed in bar:
+        bar.set_postfix_str(f"{hand} {obj} s{seed}")
+        if cur[0] != hand:
+            hm = handmodel.hand_model(hand)
+            cur = (hand, None)
+        if cur[1] != obj:
+            prims = api.load_primitives(obj, fm.cfg.data.objects)
+            scene = sim.make_scene(hand, obj)
+            cur = (hand, obj)
+        key = jax.random.fold_in(jax.random.key(seed), graspdata.stable_seed("eval", hand, obj) % (2**31))
+        t = time.perf_counter()
+        q, _ = synth(fm, hm, prims, key, n=cfg.n_per_object, cfg=rcfg)
+        q = np.asarray(jax.block_until_ready(q))
+        t_synth = time.perf_counter() - t
+        arrays = dict(q=q.astype(np.float32), synth_seconds=np.float64(t_synth),
+                      joint_names=np.asarray(hands.load_hand(hand).joint_names),
+                      sim_config=np.asarray(graspdata.sim_signature()))
+        for b in cfg.backends:
+            t = time.perf_counter()
+            r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
+            arrays[f"success_{b}"] = r.success
+            arrays[f"penetration_{b}"] = r.penetration.astype(np.float32)
+            arrays[f"sim_seconds_{b}"] = np.float64(time.perf_counter() - t)
+            stats["judge_s"] += time.perf_counter() - t
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        atomic_write(result_path(out, hand, split, obj, seed), buf.getvalue())
+        stats["done"] += 1
+        stats["synth_s"] += t_synth
+    return stats
+
+
+def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
+    """{(hand, split, backend): mean, std, per_seed, diversity, penetration_mm, s_per_grasp, n_objects}."""
+    out = Path(out)
+    cfg = cfg or config_lib.config_from_dict(json.loads((out / "config.json").read_text()), EvalConfig)
+    sig = graspdata.sim_signature()
+    res = {}
+    for hand in eval_hands(cfg):
+        for split in cfg.splits:
+            for b in cfg.backends:
+                per_obj, qs, pen, t_s, n_q = [], [], [], 0.0, 0
+                for obj in assets.split_objects(split)[:cfg.objects_limit or None]:
+                    zs = [np.load(p) for p in (result_path(out, hand, split, obj, s) for s in cfg.seeds)
+                          if p.is_file()]
+                    zs = [z for z in zs if str(z["sim_config"]) == sig and f"success_{b}" in z]
+                    if len(zs) != len(cfg.seeds):
+                        continue
+                    per_obj.append([float(z[f"success_{b}"].mean()) for z in zs])
+                    qs += [z["q"][z[f"success_{b}"]] for z in zs]
+                    pen += [float(1e3 * z[f"penetration_{b}"].mean()) for z in zs]
+                    t_s += sum(float(z["synth_seconds"]) for z in zs)
+                    n_q += sum(len(z["q"]) for z in zs)
+                if not per_obj:
+                    continue
+                per_seed = 100 * np.mean(per_obj, axis=0)
+                q_ok = np.concatenate(qs) if qs else np.zeros((0, 1))
+                res[(hand, split, b)] = dict(
+                    mean=float(per_seed.mean()), std=float(per_seed.std()), per_seed=per_seed.tolist(),
+                    diversity=graspdata.joint_diversity(q_ok) if len(q_ok) > 1 else float("nan"),
+                    penetration_mm=float(np.mean(pen)), s_per_grasp=t_s / max(n_q, 1),
+                    n_objects=len(per_obj), n_expected=len(assets.split_objects(split)[:cfg.objects_limit or None]))
+    return res
+
+
+def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
+    """Table I in the paper's layout: one row per method x judge, columns (split, hand)."""
+    hands_ = eval_hands(cfg)
+    unseen = set(pretrain.split_hands("unseen"))
+    cols = [(s, h) for s in cfg.splits for h in hands_]
+    head = "| method | judge | " + " | ".join(f"{s} {h}{' (zero-shot)' if h in unseen else ''}"
+                                             for s, h in cols) + " |"
+    lines = [head, "|" + " --- |" * (len(cols) + 2)]
+    for b in cfg.backends:
+        cells = [(f"{res[(h, s, b)]['mean']:.1f} +- {res[(h, s, b)]['std']:.1f}"
+                  + ("" if res[(h, s, b)]["n_objects"] == res[(h, s, b)]["n_expected"]
+                     else f" ({res[(h, s, b)]['n_objects']}/{res[(h, s, b)]['n_expected']} obj)"))
+                 if (h, s, b) in res else "-" for s, h in cols]
+        lines.append(f"| mango-jax | {b} | " + " | ".join(cells) + " |")
+    if baseline:
+        cells = [f"{baseline[(h, s)]['mean']:.1f} +- {baseline[(h, s)]['std']:.1f}"
+                 if (h, s) in baseline else "-" for s, h in cols]
+        lines.append("| optimisation baseline (graspdata) | c | " + " | ".join(cells) + " |")
+    for name, row in PAPER_ROWS.items():
+        cells = []
+        for s, h in cols:
+            seen_avg, zs = row.get(s, (None, None))
+            cells.append(f"{zs:.2f}" if h in unseen and zs is not None else
+                         (f"{seen_avg:.2f} (seen avg)" if seen_avg is not None else "-"))
+        lines.append(f"| {name} | Isaac Gym | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    cmd = argv.pop(0) if argv and argv[0] in ("run", "table") else "run"
+    p = argparse.ArgumentParser(prog=f"python -m mango_jax eval {cmd}",
+                                description="Table I: synthesise and judge on the test splits. "
+                                            "Config overrides: --config.KEY=VALUE.")
+    p.add_argument("--out", default="runs/eval")
+    p.add_argument("--markdown", default=None, help="table: also write the table to this file")
+    p.add_argument("--no-progress", action="store_true")
+    args, rest = p.parse_known_args(argv)
+    try:
+        cfg = config_lib.apply_overrides(EvalConfig(), config_lib.parse_cli_overrides(rest))
+        if cmd == "run":
+            print(json.dumps(run(cfg, args.out, progress=not args.no_progress)))
+        res = table(args.out, cfg if cmd == "run" else None)
+        saved = cfg if cmd == "run" else config_lib.config_from_dict(
+            json.loads((Path(args.out) / "config.json").read_text()), EvalConfig)
+        md = markdown(res, saved, graspdata.baseline_table(hand_names=pretrain.split_hands("seen"),
+                                                           splits=saved.splits))
+        print(md)
+        atomic_write(Path(args.out) / "table1.json",
+                     json.dumps({"|".join(k): v for k, v in res.items()}, indent=1) + "\n")
+        if args.markdown:
+            atomic_write(Path(args.markdown), md + "\n")
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

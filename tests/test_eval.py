@@ -1,0 +1,60 @@
+"""synthesize (network + realisation) and the Table I driver, end to end on CPU with a tiny
+release trained here on committed data: one compilation per hand, resumable files, the table."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from mango_jax import api, handmodel, hands
+from mango_jax.eval import table1
+from mango_jax.optim import RealiseConfig
+from mango_jax.train import field as T
+
+from tests.test_field_model import TINY
+
+
+@pytest.fixture(scope="module")
+def release(tmp_path_factory):
+    d = tmp_path_factory.mktemp("release")
+    T.train(dataclasses.replace(TINY, epochs=2 * 2 / 284), d / "run", progress=False)
+    return T.export_release(d / "run", d / "fm.msgpack")
+
+
+def test_synthesize_compiles_once_per_hand_and_respects_limits(release):
+    fm = T.load_release(release)
+    hm = handmodel.hand_model("barrett")
+    cfg = RealiseConfig(steps=4)
+    synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
+    qs = []
+    for obj in ("contactdb+cube_medium", "ycb+banana"):      # two test objects, one compilation
+        q, m_hat = synth(fm, hm, api.load_primitives(obj), jax.random.key(0), n=3, cfg=cfg)
+        qs.append(np.asarray(q))
+        assert q.shape == (3, hm.nq) and m_hat.shape == (3, hm.n_keypoints, 256)
+        assert np.all(np.asarray(m_hat) >= 0)
+    assert synth._cache_size() == 1
+    hand = hands.load_hand("barrett")
+    for q in qs:
+        hands.check_q(hand, q)                                # joints inside their limits
+    assert not np.allclose(qs[0], qs[1])
+
+
+def test_table1_run_resumes_and_tabulates(release, tmp_path):
+    cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=2, seeds=(0, 1),
+                            objects_limit=1, backends=("c",), nthread=2, release=str(release),
+                            realise=RealiseConfig(steps=4))
+    first = table1.run(cfg, tmp_path, progress=False)
+    assert first["done"] == 2
+    z = np.load(table1.result_path(tmp_path, "barrett", "cmap.test",
+                                   table1.assets.split_objects("cmap.test")[0], 1))
+    assert z["q"].shape == (2, 14) and z["success_c"].shape == (2,)
+    assert table1.run(cfg, tmp_path, progress=False)["done"] == 0       # resumed: nothing left
+    res = table1.table(tmp_path)
+    row = res[("barrett", "cmap.test", "c")]
+    assert row["n_objects"] == 1 and len(row["per_seed"]) == 2 and 0 <= row["mean"] <= 100
+    md = table1.markdown(res, cfg)
+    assert "| mango-jax | c |" in md and "MANGO-Grasp (paper)" in md
+    json.dumps({"|".join(k): v for k, v in res.items()})
