@@ -22,6 +22,13 @@ chunk size), not per object: the object's hulls are padded to a fixed shape (``H
 slots of 32-vertex hulls by default) and enter the compiled rollout as model data
 (:mod:`mango_jax.simtest.mjx_batch`). The C path builds the object's own model (its hulls only).
 
+Robust success (``benchmark.md`` 7): :func:`evaluate_robust` runs the nominal test and every
+variant of :data:`ROBUST_VARIANTS` (:mod:`mango_jax.simtest.variants`: hand collision as link-mesh
+hulls, a 16-hull object decomposition, joint gains x0.5 and x2, a 2 ms step, impratio 1); a grasp
+is robust when it succeeds under all of them. On MJX the variants that change only model data
+(gains, step, impratio) run on the nominal scene's compilation; the two that change geoms get
+their own padded shape. The nominal ``SimConfig`` defaults are untouched (labels carry them).
+
 Stability: position servos on light finger links are the classic trap (stiff gains at ms steps
 diverge, and MuJoCo C then resets the state, which reads as a perfect hold). Here every hand
 joint gets armature ``joint_armature`` and a critically damped servo, so its natural frequency
@@ -42,6 +49,7 @@ import numpy as np
 from . import hands as hands_lib
 from . import objects as objects_lib
 from .simtest.render import render_strip  # noqa: F401  (public here)
+from .simtest.variants import ROBUST_VARIANTS, Variant  # noqa: F401  (public here)
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 CONTROL_SPEC = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
@@ -164,7 +172,10 @@ class Scene:
     obj_body: body id of the object; obj_mass kg; surface [N,3] object samples (closing dirs).
     subtree [J, nbody] bool: bodies moved by each hand joint (its body and descendants).
     hulls: the object's convex hulls (trimesh, mesh frame); mass_props its MassProperties;
-    pad: the padded shape of the MJX model (``simtest.padding.HullPad``).
+    pad: the padded shape of the MJX model (``simtest.padding.HullPad``);
+    hand_collision: 'primitives' (the converted hand's fitted primitives) or 'hulls' (each
+    link's mesh hull, ``simtest.hand_hulls``); decomposition: the object's
+    ``objects.DecompositionConfig`` (None: the default one).
     """
     hand: Any
     obj_name: str
@@ -179,6 +190,8 @@ class Scene:
     hulls: tuple = ()
     mass_props: Any = None
     pad: Any = None
+    hand_collision: str = "primitives"
+    decomposition: Any = None
 
     @functools.cached_property
     def mjx_model(self):
@@ -203,26 +216,43 @@ def _enum(kind, prefix, name):
         raise ValueError(f"unknown {kind.__name__} {name!r}") from None
 
 
-def object_hulls(obj) -> list:
-    """Collision hulls of an object (trimesh list, mesh frame): its convex decomposition."""
-    return objects_lib.convex_decomposition(obj)
+HAND_COLLISIONS = ("primitives", "hulls")
+
+
+def object_hulls(obj, decomposition=None) -> list:
+    """Collision hulls of an object (trimesh list, mesh frame): its convex decomposition
+    (``decomposition``: an ``objects.DecompositionConfig``; None: the default)."""
+    if decomposition is None:
+        return objects_lib.convex_decomposition(obj)
+    return objects_lib.convex_decomposition(obj, decomposition)
 
 
 def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False,
-               pad=None) -> Scene:
+               pad=None, hand_collision: str = "primitives", decomposition=None) -> Scene:
     """Build the simulation scene of ``hand`` (a Hand or its name) and ``obj`` (an ObjectMesh,
     benchmark name 'dataset+name' or mesh path). ``visual=True`` adds the hand's visual meshes
     and the full object mesh (non-colliding) for rendering. ``pad``: the MJX model's padded
     object shape (``simtest.padding.HullPad``; default 8 hulls of 32 vertices, the decomposition's
-    bound); every object of one shape shares the hand's compiled MJX rollout."""
+    bound); every object of one shape shares the hand's compiled MJX rollout.
+
+    Scene variants (the robust-success test, ``simtest.variants``; the defaults are the nominal
+    test): ``hand_collision='hulls'`` collides each hand link as the convex hull of its mesh
+    (``simtest.hand_hulls``) instead of its fitted primitive; ``decomposition`` (an
+    ``objects.DecompositionConfig``) takes the object's collision hulls from another convex
+    decomposition (its mass properties stay those of the nominal solid), and the default ``pad``
+    becomes that decomposition's bound."""
     cfg.validate()
+    if hand_collision not in HAND_COLLISIONS:
+        raise ValueError(f"hand_collision={hand_collision!r}; valid: {HAND_COLLISIONS}")
     hand = hands_lib.load_hand(hand) if isinstance(hand, str) else hand
     obj = obj if isinstance(obj, objects_lib.ObjectMesh) else objects_lib.load_object(obj)
     mp = objects_lib.mass_properties(obj, cfg.density)
-    hulls = object_hulls(obj)
+    hulls = object_hulls(obj, decomposition)
     if pad is None:
-        from .simtest.padding import DEFAULT_PAD as pad
-    model = scene_model(hand, mp, hulls, cfg, visual=visual, visual_mesh=obj.mesh if visual else None)
+        from .simtest.padding import DEFAULT_PAD, HullPad
+        pad = DEFAULT_PAD if decomposition is None else HullPad.for_decomposition(decomposition)
+    model = scene_model(hand, mp, hulls, cfg, visual=visual, visual_mesh=obj.mesh if visual else None,
+                        hand_collision=hand_collision)
 
     act_qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]].astype(np.int32)
     ob = model.body(OBJECT_BODY).id
@@ -240,19 +270,26 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False,
     surface, _ = objects_lib.surface_samples(obj, cfg.n_surface_points, seed=0)
     return Scene(hand=hand, obj_name=obj.name, cfg=cfg, mj_model=model, act_qadr=act_qadr,
                  obj_body=int(ob), obj_mass=float(mp.mass), surface=surface,
-                 subtree=anc[jb], n_hulls=len(hulls), hulls=tuple(hulls), mass_props=mp, pad=pad)
+                 subtree=anc[jb], n_hulls=len(hulls), hulls=tuple(hulls), mass_props=mp, pad=pad,
+                 hand_collision=hand_collision, decomposition=decomposition)
 
 
 def scene_model(hand, mp, hulls, cfg: SimConfig, visual: bool = False, visual_mesh=None,
-                n_slots: int | None = None) -> mujoco.MjModel:
+                n_slots: int | None = None, hand_collision: str = "primitives") -> mujoco.MjModel:
     """The scene's MuJoCo model: hand (Hand), object of mass properties ``mp`` with collision
     ``hulls`` (trimesh list, mesh frame). ``n_slots``: give the object exactly this many hull
     geoms, the ones past ``hulls`` a placeholder parked far away (the MJX path's padded
     shape, :mod:`mango_jax.simtest.mjx_batch`); None: one geom per hull (the C path).
-    ``visual_mesh``: the object's full mesh as a non-colliding geom (rendering)."""
+    ``visual_mesh``: the object's full mesh as a non-colliding geom (rendering).
+    ``hand_collision``: 'primitives' or 'hulls' (see :func:`make_scene`)."""
     if n_slots is not None and len(hulls) > n_slots:
         raise ValueError(f"{len(hulls)} hulls do not fit {n_slots} slots")
     spec = hand.spec(visual=visual)
+    if hand_collision == "hulls":
+        from .simtest import hand_hulls
+        hand_hulls.apply(spec, hand)
+    elif hand_collision != "primitives":
+        raise ValueError(f"hand_collision={hand_collision!r}; valid: {HAND_COLLISIONS}")
     spec.compiler.balanceinertia = True   # open meshes can give inertias MuJoCo rejects
     o = spec.option
     o.timestep = cfg.timestep
@@ -599,6 +636,105 @@ def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str 
     raw = (_run_mjx(scene, qpos0, ctrl, qpen) if backend == "mjx"
            else _run_c(scene, qpos0, ctrl, qpen, nthread))
     return _result(raw, dirs, scene.cfg, backend)
+
+
+# ----------------------------------------------------------------------------- robust success
+
+@dataclasses.dataclass(frozen=True)
+class RobustResult:
+    """Robust success of a batch of B grasps under V variants (``simtest.variants``).
+
+    nominal: the nominal test's SimResult; variants: the V variant names; results: their
+    SimResults (each over all B grasps; with ``prune`` only the nominal successes were run and
+    the others read as failures); success [V, B] bool per variant; robust [B] = nominal success
+    AND every variant's success; evaluated [V, B]: which grasps each variant actually ran;
+    seconds: wall time of the nominal test, then of each variant (scene build + rollout).
+    """
+    nominal: SimResult
+    variants: tuple
+    results: tuple
+    success: np.ndarray
+    robust: np.ndarray
+    evaluated: np.ndarray
+    seconds: tuple = ()
+
+    def summary(self) -> dict:
+        n = int(len(self.robust))
+        return dict(n=n, nominal=int(self.nominal.success.sum()), robust=int(self.robust.sum()),
+                    robust_rate=float(self.robust.mean()),
+                    per_variant={v: int(s.sum()) for v, s in zip(self.variants, self.success)})
+
+
+def variant_scene(hand, obj, variant, cfg: SimConfig = SimConfig()) -> Scene:
+    """The scene of one robust-success variant (``simtest.variants.Variant``) of the nominal
+    config ``cfg``."""
+    return make_scene(hand, obj, variant.sim_config(cfg), **variant.scene_kwargs())
+
+
+def _pruned_result(r: SimResult, keep: np.ndarray, B: int) -> SimResult:
+    """A SimResult over B grasps from one over the grasps ``keep``; the others fail."""
+    def full(x, fill):
+        out = np.full((B,) + x.shape[1:], fill, x.dtype)
+        out[keep] = x
+        return out
+    return SimResult(success=full(r.success, False), displacement=full(r.displacement, np.inf),
+                     contact_count=full(r.contact_count, 0), penetration=full(r.penetration, np.nan),
+                     diverged=full(r.diverged, False), directions=full(r.directions, 0),
+                     backend=r.backend)
+
+
+def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
+                    cfg: SimConfig = SimConfig(), nthread: int | None = None,
+                    prune: bool = False) -> RobustResult:
+    """Robust success (``benchmark.md`` 7): the nominal test (``cfg``) and every variant of
+    ``variants`` (default :data:`ROBUST_VARIANTS`) on the batch q [B, Q]; robust = success
+    under all of them. hand, obj as for :func:`evaluate` (names, Hand / ObjectMesh; a Scene as
+    ``hand`` is the nominal scene; obj then None for a benchmark object, else its ObjectMesh). Every variant uses the nominal closing
+    directions (no variant changes what they depend on: keypoints, object surface samples).
+    prune=True runs the variants only on the nominal successes (the rest cannot be robust).
+    On MJX the data variants reuse the nominal scene's compilation; shape variants compile
+    their own (one per hand each)."""
+    from .simtest import variants as variants_lib
+    variants = variants_lib.ROBUST_VARIANTS if variants is None else tuple(variants)
+    if isinstance(hand, Scene):
+        nominal_scene = hand
+        hand, cfg = nominal_scene.hand, nominal_scene.cfg
+        if obj is None:
+            obj = objects_lib.load_object(nominal_scene.obj_name)
+    else:
+        hand = hands_lib.load_hand(hand) if isinstance(hand, str) else hand
+        obj = obj if isinstance(obj, objects_lib.ObjectMesh) else objects_lib.load_object(obj)
+        nominal_scene = make_scene(hand, obj, cfg)
+    import time
+    t0 = time.perf_counter()
+    q = _check_inputs(nominal_scene, q)
+    dirs = _closing_directions_np(nominal_scene, q)
+    nom = evaluate(nominal_scene, None, q, backend=backend, nthread=nthread, directions=dirs)
+    seconds = [time.perf_counter() - t0]
+    B = len(q)
+    keep = nom.success.copy() if prune else np.ones(B, bool)
+    results, evaluated = [], []
+    for v in variants:
+        t0 = time.perf_counter()
+        if not keep.any():
+            r = _pruned_result(SimResult(*(np.zeros((0,) + x.shape[1:], x.dtype) for x in
+                                           (nom.success, nom.displacement, nom.contact_count,
+                                            nom.penetration, nom.diverged, nom.directions)),
+                                         backend=nom.backend), keep, B)
+        else:
+            sc = variant_scene(hand, obj, v, cfg)
+            r = evaluate(sc, None, q[keep], backend=backend, nthread=nthread, directions=dirs[keep])
+            if prune:
+                r = _pruned_result(r, keep, B)
+        results.append(r)
+        evaluated.append(keep.copy())
+        seconds.append(time.perf_counter() - t0)
+    success = (np.stack([r.success for r in results]) if results else np.zeros((0, B), bool))
+    robust = nom.success & np.all(success, 0)
+    return RobustResult(nominal=nom, variants=tuple(v.name for v in variants), results=tuple(results),
+                        success=success, robust=robust,
+                        evaluated=np.stack(evaluated) if evaluated else np.zeros((0, B), bool),
+                        seconds=tuple(seconds))
 
 
 # ----------------------------------------------------------------------------- rendering

@@ -28,8 +28,11 @@ data once every object's model has the same static fields:
   differs from the template's, so a field MJX does read can never be silently replaced.
 
 :func:`rollout` is one module-level jitted function; its static arguments are the protocol
-(``SimConfig``) and the hand's indices, so its cache holds one compilation per hand, config
-and chunk size, shared by every object of the padded shape (``compile_count``).
+(``SimConfig`` reduced to :func:`compile_config`) and the hand's indices, so its cache holds
+one compilation per hand, compile config, padded shape, hand collision and chunk size, shared
+by every object of the padded shape and by every config that differs only in ``DATA_FIELDS``
+(gains, timestep, impratio, ...: the robust-success variants of ``variants.py`` that change
+model data only).
 """
 from __future__ import annotations
 
@@ -130,17 +133,41 @@ def _object_static(name: str) -> bool:
     return name.startswith(_OBJECT_STATIC_PREFIXES) or name in _OBJECT_STATIC
 
 
+# SimConfig fields that reach the MJX rollout only through the model's jax arrays (timestep and
+# impratio in mjx.Option, servo gains, damping, armature and force limits in the actuator and
+# dof arrays, friction in geom_friction, mass through the density) or through host-side code
+# (initial state, push force, success test, closing directions). Configs that differ only in
+# these share one compilation: the rollout is compiled for the config with these fields at their
+# defaults (compile_config) and reads their values from the model, the number of steps per phase
+# included. object_model checks that a scene of such a config has exactly the static fields of
+# the hand's template, so a field that did change a static one would raise, not recompile
+# silently.
+DATA_FIELDS = ("timestep", "impratio", "joint_kp", "joint_armature", "joint_force_limit",
+               "gain_scaling", "damping_ratio", "wrist_kp_lin", "wrist_kp_rot",
+               "wrist_armature_lin", "wrist_armature_rot", "friction", "density", "push_scale",
+               "success_dist", "outer_frac", "inner_frac", "n_surface_points")
+
+
+def compile_config(cfg: sim.SimConfig) -> sim.SimConfig:
+    """The config the rollout is compiled for: ``cfg`` with every DATA_FIELDS entry at its
+    default (those values come from the model's arrays at run time)."""
+    nominal = sim.SimConfig()
+    return dataclasses.replace(cfg, **{f: getattr(nominal, f) for f in DATA_FIELDS})
+
+
 _TEMPLATES: dict = {}
 
 
-def template(hand, cfg: sim.SimConfig, pad: HullPad = DEFAULT_PAD):
+def template(hand, cfg: sim.SimConfig, pad: HullPad = DEFAULT_PAD, hand_collision: str = "primitives"):
     """(template mjx.Model, its treedef, its leaves' shapes) of a hand: the padded scene with
-    every slot the placeholder. Built once per hand, config and padded shape."""
-    key = (hand.name, int(hand.mj_model.signature), hand.nq, cfg, pad)
+    every slot the placeholder. Built once per hand, compile config (``compile_config``),
+    padded shape and hand collision."""
+    cfg = compile_config(cfg)
+    key = (hand.name, int(hand.mj_model.signature), hand.nq, cfg, pad, hand_collision)
     if key not in _TEMPLATES:
         mp = objects_lib.MassProperties(volume=1e-4, mass=0.05, com=np.full(3, 1e-3),
                                         inertia=np.eye(3) * 1e-5)
-        m = sim.scene_model(hand, mp, [], cfg, n_slots=pad.n_hulls)
+        m = sim.scene_model(hand, mp, [], cfg, n_slots=pad.n_hulls, hand_collision=hand_collision)
         mx = _put_padded(m, pad, f"{hand.name} template")
         leaves, treedef = jax.tree_util.tree_flatten(mx)
         _TEMPLATES[key] = (mx, treedef, [(x.shape, x.dtype) for x in leaves])
@@ -149,13 +176,16 @@ def template(hand, cfg: sim.SimConfig, pad: HullPad = DEFAULT_PAD):
 
 def object_model(scene):
     """The MJX model of a scene in its hand's padded shape: the object's geometry, mass and
-    inertia are in its jax arrays, its static fields are the hand's template's, so every
-    object of the shape shares one compiled :func:`rollout`."""
+    inertia are in its jax arrays, as are the config's DATA_FIELDS (gains, timestep, impratio,
+    ...); its static fields are the hand's template's, so every object of the shape and every
+    config with the same compile_config share one compiled :func:`rollout`."""
     pad = scene.pad
     pad.check(scene.n_hulls, scene.obj_name)
-    m = sim.scene_model(scene.hand, scene.mass_props, scene.hulls, scene.cfg, n_slots=pad.n_hulls)
+    hc = getattr(scene, "hand_collision", "primitives")
+    m = sim.scene_model(scene.hand, scene.mass_props, scene.hulls, scene.cfg, n_slots=pad.n_hulls,
+                        hand_collision=hc)
     mx = _put_padded(m, pad, scene.obj_name)
-    t_mx, t_def, t_shapes = template(scene.hand, scene.cfg, pad)
+    t_mx, t_def, t_shapes = template(scene.hand, scene.cfg, pad, hc)
     bad = [k for k in static_differences(mx, t_mx) if not _object_static(k)]
     if bad:
         raise RuntimeError(f"{scene.obj_name}: static model fields {bad} differ from the hand's "
@@ -170,15 +200,14 @@ def object_model(scene):
 # ----------------------------------------------------------------------------- rollout
 
 @functools.partial(jax.jit, static_argnames=("cfg", "ob", "act_qadr"))
-def rollout(mx, force, qpos0, ctrl, qpen, *, cfg: sim.SimConfig, ob: int, act_qadr: tuple):
-    """mx: padded scene model; force [6, 3] push forces (N); qpos0 [B, nq], ctrl [B, nu],
-    qpen [B, nq] (pose for penetration) -> dict com [B, 7, 3], bad [B], ncon [B], pen [B]."""
+def rollout(mx, force, n_steps, qpos0, ctrl, qpen, *, cfg: sim.SimConfig, ob: int, act_qadr: tuple):
+    """mx: padded scene model; force [6, 3] push forces (N); n_steps []: integrator steps per
+    phase (data, so a config of another timestep shares the compilation); qpos0 [B, nq],
+    ctrl [B, nu], qpen [B, nq] (pose for penetration) -> dict com [B, 7, 3], bad [B], ncon [B],
+    pen [B]. ``cfg`` is a compile_config: the physics values come from ``mx``."""
     forces = jnp.concatenate([jnp.zeros((1, 3)), force])                          # [7, 3]
     closing = jnp.arange(7) == 0
-    steps = np.array([cfg.close_steps] + [cfg.push_steps] * 6)
-    if not np.all(steps == steps[0]):
-        raise ValueError("the MJX path needs close_time == push_time (one scan length)")
-    n = int(steps[0])
+    n = n_steps
     d0 = mjx.make_data(mx)
     qadr = jnp.asarray(np.asarray(act_qadr, np.int32))
 
@@ -200,7 +229,9 @@ def rollout(mx, force, qpos0, ctrl, qpen, *, cfg: sim.SimConfig, ob: int, act_qa
             def step(i, c):
                 d, bad = c
                 if cfg.ramp_time > 0:
-                    a = jnp.where(is_close, sim._ramp(cfg, i.astype(jnp.float32), jnp), 1.0)
+                    ramp = jnp.minimum(1.0, (i + 1).astype(mx.opt.timestep.dtype) * mx.opt.timestep
+                                       / cfg.ramp_time)     # sim._ramp at the model's timestep
+                    a = jnp.where(is_close, ramp, 1.0)
                     d = d.replace(ctrl=u0 + a * (u - u0))
                 d = mjx.step(mx, d)
                 bad = bad | ~jnp.all(jnp.isfinite(d.qpos)) | (jnp.max(jnp.abs(d.qvel)) > cfg.diverge_speed)
@@ -218,7 +249,8 @@ def rollout(mx, force, qpos0, ctrl, qpen, *, cfg: sim.SimConfig, ob: int, act_qa
 
 
 def compile_count() -> int:
-    """Compilations :func:`rollout` holds (one per hand x config x chunk size)."""
+    """Compilations :func:`rollout` holds (one per hand x compile config x padded shape x hand
+    collision x chunk size)."""
     return rollout._cache_size()
 
 
@@ -226,10 +258,14 @@ def run(scene, qpos0, ctrl, qpen) -> dict:
     """The MJX path of ``sim.evaluate``: chunks of ``cfg.chunk`` grasps (the last one padded so
     one compilation serves every chunk) -> dict of host arrays, as ``sim._run_c``."""
     cfg, mx = scene.cfg, scene.mjx_model
+    if cfg.close_steps != cfg.push_steps:
+        raise ValueError("the MJX path needs close_time == push_time (one loop length)")
     B, chunk = len(qpos0), min(cfg.chunk, len(qpos0))
     dt = mx.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
     force = jnp.asarray(sim.PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, dt)
-    static = dict(cfg=cfg, ob=scene.obj_body, act_qadr=tuple(int(i) for i in scene.act_qadr))
+    n_steps = jnp.asarray(cfg.close_steps, jnp.int32)
+    static = dict(cfg=compile_config(cfg), ob=scene.obj_body,
+                  act_qadr=tuple(int(i) for i in scene.act_qadr))
     out = []
     for s in range(0, B, chunk):
         sl = slice(s, s + chunk)
@@ -237,6 +273,6 @@ def run(scene, qpos0, ctrl, qpen) -> dict:
         pad = chunk - len(a)
         if pad:
             a, b, c = (np.concatenate([x, np.repeat(x[-1:], pad, 0)]) for x in (a, b, c))
-        r = rollout(mx, force, *(jnp.asarray(x, dt) for x in (a, b, c)), **static)
+        r = rollout(mx, force, n_steps, *(jnp.asarray(x, dt) for x in (a, b, c)), **static)
         out.append({k: np.asarray(v)[:chunk - pad] for k, v in r.items()})
     return {k: np.concatenate([o[k] for o in out]) for k in out[0]}
