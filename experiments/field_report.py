@@ -58,7 +58,7 @@ def run_record(metrics: Path, path: Path, device: str, command: str, params: int
             f"params {params}")
     return records.write_record(path, command=command, device=device, note=note,
                                 columns=["hand", "val L_reg (posterior z)", "val L_reg (prior z)",
-                                         "val KL", "contact-pair error |M^-M*| (M*<1)",
+                                         "val KL", "contact-pair error mean abs(M^ - M*) over M* < 1",
                                          "contact pairs", "val grasps"],
                                 rows=rows, numbers=dict(steps_per_s=speed, epochs=epochs,
                                                         step=last["step"], val=val[-1]["val"] if val else {}))
