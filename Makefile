@@ -22,27 +22,27 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 demo: $(STAMP)
-	$(BIN)/python -m mango_jax demo --object $(DEMO_OBJECT)
+	$(BIN)/python -m mango_jax demo --object $(DEMO_OBJECT) --out runs
 
 assets: $(STAMP)
-	$(BIN)/python -m mango_jax assets download --dest assets
+	$(BIN)/python -m mango_jax assets download --out assets
 
 hands: $(STAMP)
-	$(BIN)/python -m mango_jax hands all
+	$(BIN)/python -m mango_jax hands all --out hands_mjcf
 
 objects: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m mango_jax objects decompose --all --out mango_jax/data/convex
 
-# Full-resolution defaults are for a GPU; GAUSSIANS_CONFIG=cpu is the small setting the committed
+# Full-resolution defaults are for a GPU; GAUSSIANS_PRESET=cpu is the small setting the committed
 # primitives were made with.
-GAUSSIANS_CONFIG ?= gpu
+GAUSSIANS_PRESET ?= gpu
 gaussians: $(STAMP)
-	$(BIN)/python -m mango_jax gaussians fit --all --config $(GAUSSIANS_CONFIG)
-	$(BIN)/python -m mango_jax gaussians quality --json experiments/results/gaussians_quality.json --markdown experiments/results/gaussians_tables.md
+	$(BIN)/python -m mango_jax gaussians fit --all --preset $(GAUSSIANS_PRESET) --out mango_jax/data/gaussians
+	$(BIN)/python -m mango_jax gaussians quality --fits mango_jax/data/gaussians --json experiments/results/gaussians_quality.json --markdown experiments/results/gaussians_tables.md
 
 # Simulation test on mixed-quality grasps per hand: success and throughput, C (and MJX where a GPU is).
 sim: $(STAMP)
-	$(BIN)/python experiments/bench_sim.py --hands shadowhand,allegro,barrett --object contactdb+cube_medium --batches 1024 --c-batch 64 --out runs/bench_sim.json
+	$(BIN)/python -m experiments.bench_sim --hands shadowhand,allegro,barrett --object contactdb+cube_medium --batches 1024 --c-batch 64 --out runs/bench_sim.json
 
 # Both encoders (with and without L_kin), evaluated side by side, exported as release files.
 PRETRAIN_ARGS ?=
@@ -59,29 +59,38 @@ train: $(STAMP)
 	$(BIN)/python -m mango_jax train --workdir runs/field $(TRAIN_ARGS)
 	$(BIN)/python -m mango_jax train export --workdir runs/field --out mango_jax/data/field_model.msgpack
 
+# The committed destinations of the data stage: the grasp set (package data), the resume state
+# and the baseline cache (experiments/results), the contact priors (beside the converted hands).
+GRASPS := mango_jax/data/grasps
+CANDIDATES := experiments/results/graspdata_candidates
+BASELINE := experiments/results/graspdata_baseline
+REPORT := --grasps $(GRASPS) --cache $(BASELINE) --report experiments/results/graspdata.md
+
 # Table I: the released field model on both test splits, judged by the simulation test (resumable).
 EVAL_ARGS ?=
 eval: $(STAMP)
-	$(BIN)/python -m mango_jax eval run --out runs/eval $(EVAL_ARGS) --markdown runs/eval/table1.md
+	$(BIN)/python -m mango_jax eval run --out runs/eval $(EVAL_ARGS) --baseline $(BASELINE) --markdown runs/eval/table1.md
 
 data: $(STAMP)
-	$(BIN)/python -m mango_jax data data
-	$(BIN)/python -m mango_jax data priors
+	$(BIN)/python -m mango_jax data data --grasps $(GRASPS) --candidates $(CANDIDATES)
+	$(BIN)/python -m mango_jax data report $(REPORT)
+	$(BIN)/python -m mango_jax data priors --grasps $(GRASPS) --priors hands_mjcf --figures experiments/results
 
 baseline: $(STAMP)
-	$(BIN)/python -m mango_jax data baseline
-	$(BIN)/python -m mango_jax data report
+	$(BIN)/python -m mango_jax data baseline --candidates $(CANDIDATES)/baseline --cache $(BASELINE)
+	$(BIN)/python -m mango_jax data report $(REPORT)
 
-# Benchmarks (not tests): results are written under runs/ and copied into experiments/RESULTS.md by hand.
+# Benchmarks (not tests): each writes its results under runs/; the committed records are in
+# experiments/results/records (see `make results`).
 bench: $(STAMP)
-	$(BIN)/python experiments/bench_fk.py
-	$(BIN)/python experiments/bench_sim.py --object contactdb+cube_medium --batches 1024,4096 --out runs/bench_sim.json
-	$(BIN)/python experiments/bench_gaussians.py --n 4 --batch 0 --json runs/bench_gaussians.json
-	$(BIN)/python experiments/bench_synth.py --out runs/bench_synth.json
+	$(BIN)/python -m experiments.bench_fk
+	$(BIN)/python -m experiments.bench_sim --object contactdb+cube_medium --batches 1024,4096 --out runs/bench_sim.json
+	$(BIN)/python -m experiments.bench_gaussians --n 4 --batch 0 --json runs/bench_gaussians.json
+	$(BIN)/python -m experiments.bench_synth --out runs/bench_synth.json
 
 # Regenerate experiments/RESULTS.md's record blocks from the committed JSON records.
 results: $(STAMP)
-	$(BIN)/python -m mango_jax.eval.records --results experiments/RESULTS.md --records experiments/results/records
+	$(BIN)/python -m mango_jax results --results experiments/RESULTS.md --records experiments/results/records
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache

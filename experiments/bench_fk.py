@@ -11,7 +11,9 @@ import time
 
 import jax
 
-from mango_jax import fileio, hands, kinematics
+from mango_jax import hands
+from mango_jax.assets import fileio
+from mango_jax.hands import kinematics
 
 
 def bench(hand, batch: int, repeats: int = 5) -> float:

@@ -21,8 +21,8 @@ import jax
 import jax.numpy as jnp
 
 from mango_jax import hands
-from mango_jax import pretrain as P
-from mango_jax import robot_encoder as R
+from mango_jax.nets import robot_encoder as R
+from mango_jax.train import pretrain as P
 
 
 def _grad_norms(params, batch, cfg):

@@ -1,6 +1,6 @@
 """Throughput of the simulation test: MJX (batched, accelerator) vs MuJoCo C (threads).
 
-Per hand, with one cmap object, grasps of mixed quality (experiments/sim_grasps.py), this
+Per hand, with one cmap object, grasps of mixed quality (mango_jax.sim.grasps), this
 measures MJX env-steps/s and grasps/s at a few batch sizes (the second call, after
 compilation; compile time reported separately) and MuJoCo C env-steps/s on N threads.
 Prints one JSON line per measurement and a JSON table at the end (also written to --out).
@@ -16,16 +16,13 @@ import argparse
 import dataclasses
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import sim_grasps  # noqa: E402
-
-from mango_jax import sim  # noqa: E402
+from mango_jax import sim
+from mango_jax.sim import grasps as sim_grasps
 
 
 def main():

@@ -17,7 +17,9 @@ import time
 import jax
 import numpy as np
 
-from mango_jax import fileio, graspdata, hands, synth
+from mango_jax import dataset, hands
+from mango_jax.assets import fileio
+from mango_jax.optim import synth
 
 
 def bench(hand, og, hg, cfg, batch: int) -> tuple[float, np.ndarray]:
@@ -38,7 +40,7 @@ def main():
     p.add_argument("--out", default=None)
     args = p.parse_args()
     cfg = dataclasses.replace(synth.SynthConfig(), n_iter=args.iters, decay_every=1)
-    og = graspdata.object_geometry(args.object, cfg)[1]
+    og = dataset.object_geometry(args.object, cfg)[1]
     dev = jax.devices()[0]
     rows = []
     for name in args.hands.split(","):

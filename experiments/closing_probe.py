@@ -24,7 +24,8 @@ import json
 import mujoco
 import numpy as np
 
-from mango_jax import graspdata, hands, sim, synth
+from mango_jax import dataset, hands, sim
+from mango_jax.optim import synth
 
 
 def main():
@@ -46,7 +47,7 @@ def main():
         import jax
         obj_name = a.object
         cfg = dataclasses.replace(synth.SynthConfig(), **json.loads(a.override))
-        _, og = graspdata.object_geometry(obj_name, cfg)
+        _, og = dataset.object_geometry(obj_name, cfg)
         q = np.asarray(synth.synthesize(hand, og, jax.random.key(a.seed), a.n, cfg).q, np.float64)
         if a.save:
             np.savez(a.save, q=q.astype(np.float32), object=np.asarray(obj_name), hand=np.asarray(a.hand))

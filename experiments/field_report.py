@@ -14,7 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mango_jax import fields, handmodel
+from mango_jax import fields
+from mango_jax.hands import handmodel
 from mango_jax.eval.figures import plot_field
 from mango_jax.train import field as T
 

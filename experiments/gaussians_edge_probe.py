@@ -1,23 +1,23 @@
 """Edge share of the fitted Gaussians on a generated 6 cm cube, for config variants (CPU, test budget).
 
-Each argument is NAME=JSON of dotted FitConfig overrides on top of the test config of
-tests/test_gaussians.py; prints one JSON line per variant: share of primitives within 20% of the
-half-side from an edge (the band is 36% of the face area), and the median largest scale there and
-mid-face.
+Each argument is NAME=JSON of dotted FitConfig overrides on top of the test budget
+(``gaussians.config.tiny_config()``, as in tests/test_gaussians.py); prints one JSON line per
+variant: share of primitives within 20% of the half-side from an edge (the band is 36% of the
+face area), and the median largest scale there and mid-face.
 
-    python experiments/gaussians_edge_probe.py 'base={}' 'plain={"select.suppress": 0}'
+    python -m experiments.gaussians_edge_probe 'base={}' 'plain={"select.suppress": 0}'
 """
 import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import trimesh
-from mango_jax.gaussians import fit, config
+
+from mango_jax.gaussians import config, fit
 from mango_jax.gaussians.mesh import load_mesh
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from test_gaussians import TEST_CFG
+
+TEST_CFG = config.tiny_config()
 mesh = trimesh.creation.box((0.06, 0.06, 0.06))
 variants = {k: json.loads(v) for k, v in (a.split("=", 1) for a in sys.argv[1:])}
 

@@ -21,7 +21,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from mango_jax import assets, graspdata, hands, sim, synth
+from mango_jax import assets, dataset, hands, sim
+from mango_jax.optim import synth
 
 SETTINGS = {
     "default": {},
@@ -65,16 +66,16 @@ def main():
     for name in a.settings:
         cfg = dataclasses.replace(synth.SynthConfig(), **{**SETTINGS[name], **json.loads(a.override)})
         row = {}
-        for hn in a.hands or graspdata.seen_hands():
+        for hn in a.hands or dataset.seen_hands():
             hand = hands.load_hand(hn)
             hg = synth.hand_geometry(hand, cfg)
             fn = synth.make_synth_fn(hand, cfg, over_objects=True)
             gkey = (cfg.grid_res, cfg.grid_margin, cfg.n_sdf_samples, cfg.n_object_points, cfg.object_surface)
             for o in objs:       # object arrays do not depend on the hand or the optimiser
                 if (o, gkey) not in geom_cache:
-                    geom_cache[o, gkey] = graspdata.object_geometry(o, cfg)
+                    geom_cache[o, gkey] = dataset.object_geometry(o, cfg)
             geoms = [geom_cache[o, gkey] for o in objs]
-            keys = jax.numpy.stack([jax.random.split(jax.random.key(graspdata.stable_seed("tune", o)), a.n)
+            keys = jax.numpy.stack([jax.random.split(jax.random.key(dataset.stable_seed("tune", o)), a.n)
                                     for o in objs])
             t0 = time.time()
             r = fn(hand.mjx_model, hg, synth.stack_objects([g for _, g in geoms]), keys)

@@ -1,7 +1,7 @@
 """Per-object load/repair and convex-decomposition summary -> experiments/results/objects.md.
 
 Reads decompositions from the committed cache (mango_jax/data/convex); objects not yet there are
-listed as missing (run `python -m mango_jax.objects decompose --all --out mango_jax/data/convex`).
+listed as missing (run `python -m mango_jax objects decompose --all --out mango_jax/data/convex`).
 Usage: python experiments/objects_report.py [--out experiments/results/objects.md]
 """
 import argparse
@@ -14,6 +14,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mango_jax import assets, objects
+from mango_jax.objects import decompose, mass
 
 
 def main():
@@ -29,7 +30,7 @@ def main():
         t_load = time.perf_counter() - t
         m = obj.mesh
         raw = assets.object_path(name)
-        path = committed / objects._cache_name(obj, cfg)
+        path = committed / decompose._cache_name(obj, cfg)
         row = {"name": name, "faces": len(m.faces), "watertight": m.is_watertight,
                "bodies": int(m.body_count), "area_over_hull_area": m.area / m.convex_hull.area,
                "repairs": "; ".join(obj.repairs) or "-", "load_s": t_load,
@@ -38,7 +39,7 @@ def main():
             hulls = objects.load_hulls(path)
             with np.load(path) as z:
                 meta = json.loads(str(z["meta"]))
-            union = objects._union(hulls).volume
+            union = mass._union(hulls).volume
             row.update(hulls=len(hulls), verts=[len(h.vertices) for h in hulls], union=union,
                        coacd_s=meta.get("seconds", float("nan")), kb=path.stat().st_size / 1024)
         else:
@@ -53,7 +54,7 @@ def main():
         "",
         f"Date: {datetime.date.today()}. Machine: 2-core CPU shared with other jobs (load avg ~9),"
         " so times are upper bounds.",
-        "Commands: `python -m mango_jax.objects decompose --all --out mango_jax/data/convex` "
+        "Commands: `python -m mango_jax objects decompose --all --out mango_jax/data/convex` "
         "(OMP_NUM_THREADS=1), then `python experiments/objects_report.py`.",
         f"Config: `{cfg}` (key {cfg.key()}).",
         "",

@@ -22,7 +22,8 @@ import numpy as np
 import trimesh
 from mujoco import mjx
 
-from mango_jax import assets, collision, hands
+from mango_jax import assets, hands
+from mango_jax.hands import collision, mjcf
 
 
 def scene(hand_dir: Path, obj_name: str, iterations: int) -> mujoco.MjModel:
@@ -41,7 +42,7 @@ def scene(hand_dir: Path, obj_name: str, iterations: int) -> mujoco.MjModel:
     ev, vec = np.linalg.eigh(hull.moment_inertia)
     b.explicitinertial = True
     b.mass, b.ipos, b.inertia = float(hull.mass), hull.center_mass, ev
-    b.iquat = [1, 0, 0, 0] if np.allclose(vec, np.eye(3)) else hands._quat(vec * np.sign(np.linalg.det(vec)))
+    b.iquat = [1, 0, 0, 0] if np.allclose(vec, np.eye(3)) else mjcf._quat(vec * np.sign(np.linalg.det(vec)))
     b.add_freejoint()
     b.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="obj", contype=1, conaffinity=2,
                friction=[3.0, 0.005, 0.0001], density=500)

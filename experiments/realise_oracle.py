@@ -35,7 +35,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mango_jax import assets, fields, fileio, handmodel, sim
+from mango_jax import assets, fields, sim
+from mango_jax.assets import fileio
+from mango_jax.hands import handmodel
 from mango_jax.dataset import field_data as fd
 from mango_jax.optim.realise import RealiseConfig, best_of, realise_batch
 

@@ -26,21 +26,19 @@ from pathlib import Path
 
 import numpy as np
 
+from mango_jax import dataset, sim
+from mango_jax.assets.fileio import atomic_path
+from mango_jax.eval import records
+from mango_jax.sim import variants as variants_lib
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-from mango_jax import graspdata, sim  # noqa: E402
-from mango_jax.eval import records  # noqa: E402
-from mango_jax.fileio import atomic_path  # noqa: E402
-from mango_jax.simtest import variants as variants_lib  # noqa: E402
-
-GRASPS = ROOT / "mango_jax" / "data" / "grasps"
+GRASPS = dataset.GRASPS_DIR
 RESULTS = ROOT / "experiments" / "results"
 
 
 def setting(variants, n_per_pair) -> str:
     """What a pair file was judged under: the nominal signature, the variants, the subset."""
-    return json.dumps(dict(nominal=graspdata.sim_signature(),
+    return json.dumps(dict(nominal=dataset.sim_signature(),
                            variants=[repr(v) for v in variants], per_pair=n_per_pair), sort_keys=True)
 
 
@@ -171,7 +169,7 @@ def write_record(path: Path, per_hand: dict, variants, command: str, n_per_pair:
                                                       threshold=v.decomposition.threshold,
                                                       max_vertices_per_hull=v.decomposition.max_vertices_per_hull)))
                              for v in variants],
-                   nominal=json.loads(graspdata.sim_signature()))
+                   nominal=json.loads(dataset.sim_signature()))
     records.write_record(path, command=command, device="2-core CPU (MuJoCo C, 2 threads)",
                          columns=columns, rows=rows, numbers=numbers,
                          note="survivors per variant among grasps that are nominal successes; "

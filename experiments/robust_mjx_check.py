@@ -16,13 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from mango_jax import dataset, sim
+from mango_jax.assets.fileio import atomic_write
+from mango_jax.eval.records import git_commit
+from mango_jax.sim import variants as variants_lib
 
-from mango_jax import sim  # noqa: E402
-from mango_jax.eval.records import git_commit  # noqa: E402
-from mango_jax.fileio import atomic_write  # noqa: E402
-from mango_jax.simtest import variants as variants_lib  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv=None) -> int:
@@ -34,7 +33,7 @@ def main(argv=None) -> int:
     p.add_argument("--variants", default=",".join(v.name for v in sim.ROBUST_VARIANTS))
     p.add_argument("--out", type=Path, default=None)
     a = p.parse_args(argv)
-    with np.load(ROOT / "mango_jax" / "data" / "grasps" / a.hand / f"{a.object}.npz") as z:
+    with np.load(dataset.GRASPS_DIR / a.hand / f"{a.object}.npz") as z:
         idx = [int(i) for i in a.index.split(",")] if a.index else list(range(a.n))
         q = z["q"][idx].astype(np.float32)
     rows = []

@@ -2,10 +2,10 @@
 
     python experiments/sim_agreement.py --n 128 --out experiments/results/sim_agreement.json
 
-Grasps come from experiments/sim_grasps.py (squeezed, perturbed, weak), or with ``--synth OBJECT``
+Grasps come from mango_jax.sim.grasps (squeezed, perturbed, weak), or with ``--synth OBJECT``
 from the synthesiser's judged training candidates of that object (the grasps the judge is used on:
-``mango_jax.graspdata.CANDIDATES_DIR``, first n in file order). Writes per-hand counts, agreement and
-success rates of both paths as JSON (atomically; hands already done are skipped).
+``experiments/results/graspdata_candidates``, first n in file order). Writes per-hand counts,
+agreement and success rates of both paths as JSON (atomically; hands already done are skipped).
 
     python experiments/sim_agreement.py --synth contactdb+alarm_clock --hands barrett,allegro \
         --out experiments/results/sim_agreement_synth.json
@@ -16,17 +16,15 @@ import argparse
 import dataclasses
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import sim_grasps  # noqa: E402
+from mango_jax import sim
+from mango_jax.sim import grasps as sim_grasps
 
-from mango_jax import sim  # noqa: E402
-
+COMMITTED_CANDIDATES = Path(__file__).resolve().parent / "results" / "graspdata_candidates"
 PAIRS = [("barrett", "contactdb+cube_medium", 3), ("allegro", "ycb+mustard_bottle", 3),
          ("shadowhand", "contactdb+cube_medium", 2), ("sharpawave", "ycb+mustard_bottle", 2)]
 
@@ -52,9 +50,9 @@ def main():
         if hand in res or (a.hands and hand not in a.hands.split(",")):
             continue
         if a.synth:
-            from mango_jax import graspdata
+            from mango_jax import dataset
             obj = a.synth
-            f = graspdata.candidate_path(graspdata.CANDIDATES_DIR, hand, obj, 0)
+            f = dataset.candidate_path(COMMITTED_CANDIDATES, hand, obj, 0)
             if not f.is_file():
                 print(f"{hand}: no candidates {f}; skipped", flush=True)
                 continue

@@ -1,5 +1,5 @@
 """How much of the MJX-C disagreement is the collider alone: MuJoCo C with its native CCD vs C with the
-older MPR collider (``mjDSBL_NATIVECCD``), on the agreement grasps (experiments/sim_grasps.py, seed 7),
+older MPR collider (``mjDSBL_NATIVECCD``), on the agreement grasps (mango_jax.sim.grasps, seed 7),
 per physics variant; plus C against itself with 1 mrad of joint noise. C only, so seconds per hand here.
 
     python experiments/sim_collider_floor.py --out experiments/results/sim_collider_floor.json
@@ -12,16 +12,13 @@ import argparse
 import dataclasses
 import json
 import os
-import sys
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import sim_grasps  # noqa: E402
-
-from mango_jax import sim  # noqa: E402
+from mango_jax import sim
+from mango_jax.sim import grasps as sim_grasps
 
 PAIRS = [("barrett", "contactdb+cube_medium", 3), ("allegro", "ycb+mustard_bottle", 3)]
 

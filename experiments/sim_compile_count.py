@@ -2,7 +2,7 @@
 
 Before (``mango_jax/sim.py`` at commit BASE, loaded from git): the rollout closed over the
 scene, so every object compiled its own. After: one compiled rollout per hand serves every
-object of the padded shape (``mango_jax.simtest.mjx_batch``).
+object of the padded shape (``mango_jax.sim.mjx_batch``).
 
     # labels of fixed grasp batches with the old code (writes results/sim_compile_before.json)
     python experiments/sim_compile_count.py record
@@ -29,7 +29,6 @@ import argparse
 import dataclasses
 import datetime
 import json
-import os
 import subprocess
 import sys
 import time
@@ -69,11 +68,11 @@ def load_before(commit: str = BASE):
 
 def git_commit() -> str:
     c = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, text=True).strip()
-    dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--", "mango_jax/sim.py", "mango_jax/simtest"],
+    dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--", "mango_jax/sim"],
                            cwd=REPO).returncode != 0
     untracked = subprocess.check_output(["git", "ls-files", "--others", "--exclude-standard",
-                                         "mango_jax/simtest"], cwd=REPO, text=True).strip()
-    return c + ("+uncommitted sim.py/simtest" if dirty or untracked else "")
+                                         "mango_jax/sim"], cwd=REPO, text=True).strip()
+    return c + ("+uncommitted mango_jax/sim" if dirty or untracked else "")
 
 
 def case_batch(hand: str, obj: str, how: str) -> np.ndarray:
@@ -217,7 +216,7 @@ def cmd_padcost(a) -> None:
     """Run time of one rollout batch (after compilation) in the default 8-slot shape and in a
     shape of the object's own hull count: what padding costs a 1-hull object."""
     from mango_jax import sim
-    from mango_jax.simtest import padding
+    from mango_jax.sim import padding
     before = json.loads((RESULTS / "sim_compile_before.json").read_text())
     rows = []
     for case in before["cases"]:

@@ -15,32 +15,39 @@ The public API (imported on first use, so ``import mango_jax`` stays cheap)::
     res = mango_jax.simulate(hand, obj, q)             # the grasp simulation test
     prims = mango_jax.fit_gaussians(mango_jax.gaussians.load_mesh(path), cfg)  # fit primitives
 
-Stage modules stay reachable as attributes: ``assets``, ``hands``, ``kinematics``, ``objects``,
-``gaussians``, ``sim``, ``robot_encoder``, ``pretrain``, ``synth``, ``graspdata``, ``fields``,
-``handmodel``, ``nets``, ``dataset``, ``train``.
+The package is one subpackage per stage, in data-flow order: ``assets`` (inputs, package data),
+``hands`` (URDF -> MJCF, FK, HandModel), ``objects`` (meshes, convex hulls), ``gaussians``
+(object primitives), ``sim`` (the simulation test), ``optim`` (realisation, the optimisation
+baseline ``synth``), ``dataset`` (grasp set, training samples), ``nets``, ``train``, ``eval``.
+They are reachable as attributes, as are the former top-level modules under their old names
+(``kinematics``, ``handmodel``, ``robot_encoder``, ``pretrain``, ``synth``, ``graspdata``), which
+point to their new homes.
 """
 import importlib
 
 __version__ = "0.1.0"
 
-_MODULES = ["assets", "hands", "kinematics", "objects", "gaussians", "sim", "robot_encoder",
-            "pretrain", "synth", "graspdata", "fields", "handmodel", "nets", "dataset", "train",
-            "config", "api"]
+# attribute -> module (relative to the package): the stages, and old module names -> new homes
+_MODULES = {name: name for name in ("assets", "hands", "objects", "gaussians", "sim", "optim",
+                                    "dataset", "nets", "train", "eval", "fields", "config", "api")}
+_MODULES.update(kinematics="hands.kinematics", handmodel="hands.handmodel",
+                robot_encoder="nets.robot_encoder", pretrain="train.pretrain", synth="optim.synth",
+                graspdata="dataset")
 # public name -> (module, attribute)
 _API = {
     "load_hand": ("hands", "load_hand"),
-    "hand_model": ("handmodel", "hand_model"),
-    "HandModel": ("handmodel", "HandModel"),
+    "hand_model": ("hands.handmodel", "hand_model"),
+    "HandModel": ("hands.handmodel", "HandModel"),
     "load_object": ("objects", "load_object"),
     "load_primitives": ("api", "load_primitives"),
     "PrimitiveSet": ("fields", "PrimitiveSet"),
     "keypoints": ("api", "keypoints"),
     "field": ("fields", "field"),
-    "initial_q": ("handmodel", "initial_q"),
+    "initial_q": ("hands.handmodel", "initial_q"),
     "fit_gaussians": ("gaussians", "fit_mesh"),
     "simulate": ("sim", "evaluate"),
     "make_scene": ("sim", "make_scene"),
-    "baseline_synthesize": ("synth", "synthesize"),
+    "baseline_synthesize": ("optim.synth", "synthesize"),
     "load_field_model": ("train.field", "load_release"),
     "predict_field": ("train.field", "predict_field"),
     "synthesize": ("api", "synthesize"),
@@ -53,7 +60,7 @@ def __getattr__(name):
         mod, attr = _API[name]
         return getattr(importlib.import_module(f"{__name__}.{mod}"), attr)
     if name in _MODULES:
-        return importlib.import_module(f"{__name__}.{name}")
+        return importlib.import_module(f"{__name__}.{_MODULES[name]}")
     raise AttributeError(f"module 'mango_jax' has no attribute {name!r}")
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
-from mango_jax import fields, handmodel
+from mango_jax import fields
+from mango_jax.hands import handmodel
 from mango_jax.dataset import field_data
 
 

@@ -4,18 +4,19 @@ from __future__ import annotations
 import importlib
 import sys
 
-# stage -> module with a ``main(argv) -> int``; imported lazily so each stage starts fast.
+# stage -> "module:function" with ``function(argv) -> int``; imported lazily so each stage starts fast.
 STAGES = {
-    "assets": "mango_jax.assets",
-    "hands": "mango_jax.hands",
-    "objects": "mango_jax.objects",
-    "gaussians": "mango_jax.gaussians.cli",
-    "sim": "mango_jax.sim",
-    "pretrain": "mango_jax.pretrain",
-    "data": "mango_jax.graspdata",
-    "train": "mango_jax.train.field",
-    "eval": "mango_jax.eval.table1",
-    "demo": "mango_jax.demo",
+    "assets": "mango_jax.assets.cli:main",
+    "hands": "mango_jax.hands.cli:main",
+    "objects": "mango_jax.objects.cli:main",
+    "gaussians": "mango_jax.gaussians.cli:main",
+    "sim": "mango_jax.sim.cli:main",
+    "pretrain": "mango_jax.train.cli:pretrain_main",
+    "data": "mango_jax.dataset.cli:main",
+    "train": "mango_jax.train.cli:field_main",
+    "eval": "mango_jax.eval.cli:main",
+    "results": "mango_jax.eval.cli:results_main",
+    "demo": "mango_jax.demo:main",
 }
 
 
@@ -27,8 +28,8 @@ def main(argv: list[str] | None = None) -> int:
         print("usage: python -m mango_jax <stage> [args]\nstages: " + ", ".join(STAGES),
               file=sys.stderr)
         return 0 if argv and argv[0] in ("-h", "--help") else 2
-    module = importlib.import_module(STAGES[argv[0]])
-    return int(module.main(argv[1:]) or 0)
+    module, _, function = STAGES[argv[0]].partition(":")
+    return int(getattr(importlib.import_module(module), function)(argv[1:]) or 0)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """One config system for every stage: typed frozen dataclasses, dotted overrides, JSON round trip.
 
 ``apply_overrides(cfg, ["a.b=1"])`` parses each value by the field's type (bool: true/false/1/0/yes/no;
-tuples: comma-separated) and raises ValueError naming the key and listing the valid ones.
+tuples: comma-separated) and raises ValueError naming the key and listing the valid ones; typed
+values (``{"a.b": 1}``) are checked against the field's type instead of parsed.
 ``parse_cli_overrides(argv)`` reads ``--config.a.b=VALUE`` arguments for every stage's CLI.
 """
 from __future__ import annotations
@@ -34,11 +35,25 @@ def _parse_value(text: str, typ, key: str):
     raise ValueError(f"config key {key!r}: unsupported type {typ}")
 
 
+def _check_value(val, typ, key: str):
+    """A typed override value checked against the field's type (an int is a valid float)."""
+    origin = typing.get_origin(typ)
+    if origin is tuple and isinstance(val, (list, tuple)):
+        (elem, *_) = typing.get_args(typ)
+        return tuple(_check_value(v, elem, key) for v in val)
+    if typ is float and isinstance(val, (int, float)) and not isinstance(val, bool):
+        return float(val)
+    if typ in (int, bool) and type(val) is typ:
+        return val
+    raise ValueError(f"config key {key!r}: {val!r} is not a {typ}")
+
+
 def apply_overrides(cfg, overrides: dict[str, str] | list[str]):
     """Return ``cfg`` with dotted overrides applied: ``{"encoder.k": "16"}`` or ``["steps=10"]``.
 
-    Values are strings parsed by the field's type (bool: true/false; tuples: comma-separated).
-    An unknown key raises ValueError listing the valid keys.
+    String values are parsed by the field's type (bool: true/false; tuples: comma-separated);
+    other values must already have it (``{"encoder.k": 16}``). An unknown key raises ValueError
+    listing the valid keys.
     """
     if isinstance(overrides, (list, tuple)):
         pairs = {}
@@ -48,12 +63,12 @@ def apply_overrides(cfg, overrides: dict[str, str] | list[str]):
                 raise ValueError(f"override {item!r} is not of the form key=value")
             pairs[key] = val
         overrides = pairs
-    for key, text in overrides.items():
-        cfg = _set(cfg, key.split("."), text, key)
+    for key, value in overrides.items():
+        cfg = _set(cfg, key.split("."), value, key)
     return cfg
 
 
-def _set(cfg, path: list[str], text: str, full: str):
+def _set(cfg, path: list[str], value, full: str):
     names = [f.name for f in dataclasses.fields(cfg)]
     if path[0] not in names:
         raise ValueError(f"unknown config key {full!r}; valid keys: {sorted(_flat_keys(cfg))}")
@@ -63,10 +78,11 @@ def _set(cfg, path: list[str], text: str, full: str):
         if len(path) == 1:
             raise ValueError(f"config key {full!r} is a group; set one of its fields "
                              f"({', '.join(f'{full}.{f.name}' for f in dataclasses.fields(cur))})")
-        return dataclasses.replace(cfg, **{path[0]: _set(cur, path[1:], text, full)})
+        return dataclasses.replace(cfg, **{path[0]: _set(cur, path[1:], value, full)})
     if len(path) > 1:
         raise ValueError(f"unknown config key {full!r}; valid keys: {sorted(_flat_keys(cfg))}")
-    return dataclasses.replace(cfg, **{path[0]: _parse_value(text, typ, full)})
+    parsed = _parse_value(value, typ, full) if isinstance(value, str) else _check_value(value, typ, full)
+    return dataclasses.replace(cfg, **{path[0]: parsed})
 
 
 def _flat_keys(cfg, prefix: str = "") -> list[str]:

@@ -1,4 +1,5 @@
-"""`make demo`: every converted hand at a random pose beside an object, as one picture.
+"""`make demo`: every converted hand at a random pose beside an object, as one picture
+(``python -m mango_jax demo --object NAME [--out ROOT]`` writes ``ROOT/demo/keypoints.png``).
 
 Until the grasp pipeline exists this shows what the foundation provides: converted hands, MJX
 forward kinematics of their keypoints, and a loaded, repaired object.
@@ -6,11 +7,13 @@ forward kinematics of their keypoints, and a loaded, repaired object.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import jax
 import numpy as np
+
+from mango_jax import assets
+from mango_jax.assets.fileio import atomic_path
 
 
 def render_keypoints(out: Path, object_name: str, seed: int = 0) -> Path:
@@ -18,14 +21,16 @@ def render_keypoints(out: Path, object_name: str, seed: int = 0) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from . import hands, kinematics, objects
+    from mango_jax import hands, objects
+    from mango_jax.hands import kinematics
 
     obj = objects.load_object(object_name)
     pts, _ = objects.surface_samples(obj, 3000, seed=seed)
     centre = pts.mean(0)
     names = hands.list_hands()
     if not names:
-        raise SystemExit("no converted hands in hands_mjcf/; run `make hands`")
+        raise SystemExit(f"no converted hands in {hands.hands_root()}; run `make hands`, or point "
+                         f"${hands.HANDS_ENV} at a folder of converted hands")
     fig = plt.figure(figsize=(4.2 * len(names), 4.4))
     key = jax.random.PRNGKey(seed)
     for i, name in enumerate(names):
@@ -48,22 +53,18 @@ def render_keypoints(out: Path, object_name: str, seed: int = 0) -> Path:
                      fontsize=9)
         ax.set_axis_off()
     fig.suptitle(f"object {obj.name} (grey) and hand keypoints at random poses (colour = link)")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    tmp.replace(out)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m mango_jax demo", description=__doc__)
     p.add_argument("--object", required=True, help="benchmark object 'dataset+name' or a mesh path")
-    p.add_argument("--out", default="runs/demo/keypoints.png")
+    p.add_argument("--out", default=str(assets.DEFAULT_OUT),
+                   help="output root: writes OUT/demo/keypoints.png (default runs)")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
-    print(f"wrote {render_keypoints(Path(args.out), args.object, args.seed)}")
+    print(f"wrote {render_keypoints(Path(args.out) / 'demo' / 'keypoints.png', args.object, args.seed)}")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

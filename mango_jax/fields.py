@@ -61,7 +61,7 @@ def primitive_set(prims, label: str = "primitives", expect_g: int | None = None)
                              "(python -m mango_jax gaussians fit)")
     if expect_g is not None and g != expect_g:
         raise ValueError(f"{label}: {g} primitives, but the model was built for G={expect_g}; "
-                         f"fit G={expect_g} primitives (gaussians fit --set n_gaussians={expect_g})")
+                         f"fit G={expect_g} primitives (gaussians fit --config.select.budget={expect_g})")
     if np.any(np.asarray(prims.scales) <= 0):
         raise ValueError(f"{label}.scales must be > 0")
     return PrimitiveSet(mu=jnp.asarray(mu), rot=jnp.asarray(quat_wxyz_to_mat(prims.quats), jnp.float32),

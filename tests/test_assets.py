@@ -11,6 +11,8 @@ import pytest
 import trimesh
 
 from mango_jax import assets
+from mango_jax.assets import manifest as dl
+from mango_jax.assets.cli import main as assets_main
 
 MANIFEST = assets.load_manifest()
 ENTRIES = {e["path"]: e for e in MANIFEST["files"]}
@@ -111,9 +113,8 @@ def test_download_verbatim_rewrite_and_decimation(mirror, tmp_path):
     (dest / verbatim[0]).write_bytes(b"damaged")
     recs3 = assets.download(dest, base_url=base, manifest=man, progress=False)
     assert recs3[0]["status"] == "written" and len(requests) == n + 1
-    # The CLI entry point over the same mirror.
     # The CLI entry point with the package manifest over the same mirror.
-    assert assets.main(["download", "--dest", str(tmp_path / "cli"), "--base-url", base,
+    assert assets_main(["download", "--out", str(tmp_path / "cli"), "--base-url", base,
                         "--only", verbatim[1]]) == 0
     assert (tmp_path / "cli" / verbatim[1]).read_bytes() == (SHARED / verbatim[1]).read_bytes()
 
@@ -135,10 +136,10 @@ def test_failed_download_names_file_and_fix(mirror, tmp_path):
     base, _, _ = mirror  # nothing published: 404
     e = copy.deepcopy(ENTRIES["hands/allegro/allegro.urdf"])
     with pytest.raises(assets.AssetError) as err:
-        assets._fetch(assets._entry_url(e, base), e["path"], retries=1)
+        dl._fetch(dl._entry_url(e, base), e["path"], retries=1)
     msg = str(err.value)
     assert e["path"] in msg and "404" in msg and "rerun" in msg
-    assert assets.main(["download", "--dest", str(tmp_path / "b"), "--base-url", base,
+    assert assets_main(["download", "--dest", str(tmp_path / "b"), "--base-url", base,
                         "--only", "hands/allegro/allegro.urdf"]) == 1
 
 

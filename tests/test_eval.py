@@ -9,7 +9,8 @@ import jax
 import numpy as np
 import pytest
 
-from mango_jax import api, handmodel, hands
+from mango_jax import api, hands
+from mango_jax.hands import handmodel
 from mango_jax.eval import table1
 from mango_jax.optim import RealiseConfig
 from mango_jax.train import field as T

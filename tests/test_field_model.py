@@ -13,7 +13,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mango_jax import assets, config, fields, handmodel, kinematics
+from mango_jax import assets, config, fields
+from mango_jax.hands import handmodel, kinematics
 from mango_jax.dataset import field_data as fd
 from mango_jax.nets import FieldNetConfig
 from mango_jax.train import field as T

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mango_jax import fields, gaussians, graspdata, handmodel
+from mango_jax import dataset, fields, gaussians
+from mango_jax.hands import handmodel
 from mango_jax.dataset import field_data as fd
 
 OBJ = "contactdb+alarm_clock"
@@ -23,7 +24,7 @@ def prims():
 @pytest.fixture(scope="module")
 def grasp_points():
     hm = handmodel.hand_model("allegro")
-    z = graspdata.load_grasps("allegro")
+    z = dataset.load_grasps("allegro")
     q = z["q"][np.asarray(z["object"]) == OBJ][:2]
     return np.asarray(fd.grasp_keypoints(hm, q))            # [2, N, 3]
 

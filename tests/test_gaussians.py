@@ -13,13 +13,7 @@ from mango_jax.gaussians import config, fit, io, raster, raycast, variants
 from mango_jax.gaussians.mesh import MeshError, load_mesh
 
 # Small enough for ~1 minute on 2 cores; sphere and cube share one compilation (same shapes).
-TEST_SETS = {
-    "render.size": 32, "render.n_views": 10, "render.tile": 8, "render.tile_k": 64,
-    "densify.iters": 150, "densify.capacity": 512, "densify.init_points": 256,
-    "densify.densify_from": 20, "densify.densify_until": 120, "densify.densify_every": 20,
-    "densify.opa_warmup": 50, "refine.iters": 100, "refine.n_samples": 2048,
-}
-TEST_CFG = config.override(config.cpu_config(), TEST_SETS)
+TEST_CFG = config.tiny_config()
 
 
 def _camera(size):
@@ -207,7 +201,7 @@ def test_variants_on_a_benchmark_object():
 def test_config_override_rejects_unknown_keys():
     cfg = config.override(config.default_config(), {"refine.tau_f": 0.004})
     assert cfg.refine.tau_f == 0.004 and config.default_config().refine.tau_f == 3e-3
-    with pytest.raises(KeyError, match="tau_q"):
+    with pytest.raises(ValueError, match="tau_q"):
         config.override(cfg, {"refine.tau_q": 1.0})
     assert config.default_config().select.budget == 256 and config.default_config().select.beta == 0.2
     assert config.default_config().densify.lambda_opa == 0.02
@@ -244,8 +238,8 @@ def test_duplicate_faces_are_dropped():
 def test_cli_fit_resumes_and_refits_changed_meshes(tmp_path, cube_fit, capsys):
     """`fit` writes all files, skips done objects, and refits one whose mesh hash changed."""
     from mango_jax.gaussians import cli
-    sets = [f"--set={k}={v}" for k, v in TEST_SETS.items()]  # the same compiled shapes as TEST_CFG
-    args = ["fit", "contactdb+cube_small", "--out", str(tmp_path), "--config", "cpu", *sets]
+    sets = [f"--config.{k}={v}" for k, v in config.TINY.items()]  # the same compiled shapes as TEST_CFG
+    args = ["fit", "contactdb+cube_small", "--out", str(tmp_path), "--preset", "cpu", *sets]
     assert cli.main(args) == 0
     stem = "contactdb+cube_small"
     for f in (f"{stem}.npz", f"{stem}.ply", f"mesh_fitted/{stem}.npz", f"point_cloud/{stem}.npz"):

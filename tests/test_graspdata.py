@@ -1,51 +1,56 @@
-"""graspdata stage: the resumable synth -> judge -> keep pipeline, its guards, and the committed set."""
+"""The data stage (graspdata): the resumable synth -> judge -> keep pipeline, its guards, and the
+committed set."""
 import dataclasses
 import json
+from pathlib import Path
 
 import jax
 import numpy as np
 import pytest
 
-from mango_jax import assets, graspdata, hands, sim, synth
+from mango_jax import assets, dataset, hands, sim
+from mango_jax.optim import synth
 
 TINY = synth.SynthConfig(n_iter=6, decay_every=1, grid_res=32, n_sdf_samples=4000, n_object_points=256)
+COMMITTED_CANDIDATES = (Path(__file__).resolve().parent.parent / "experiments" / "results"
+                        / "graspdata_candidates")
 OBJS = ["contactdb+cube_small", "ycb+banana"]
 
 
 def test_training_inputs_refuse_test_objects_and_unseen_hands():
     splits = assets.load_splits()
     with pytest.raises(ValueError, match="unseen"):
-        graspdata.make_data([splits["hands"]["unseen"][0]], OBJS[:1])
+        dataset.make_data([splits["hands"]["unseen"][0]], OBJS[:1])
     with pytest.raises(ValueError, match="test split"):
-        graspdata.make_data(["barrett"], [assets.split_objects("cmap.test")[0]])
+        dataset.make_data(["barrett"], [assets.split_objects("cmap.test")[0]])
     with pytest.raises(ValueError, match="phase"):
-        graspdata.make_data(["barrett"], OBJS[:1], phase="both")
+        dataset.make_data(["barrett"], OBJS[:1], phase="both")
 
 
 def test_near_duplicates_are_dropped_and_distinct_grasps_kept():
-    cfg = graspdata.DataConfig()
+    cfg = dataset.DataConfig()
     q = np.zeros((4, 10))
     q[1, :3] = 0.002                      # 2 mm away: duplicate of 0
     q[2, 6] = 0.5                         # one joint 0.5 rad away: distinct
     q[3, 3] = 0.5                         # wrist rotated 0.5 rad: distinct
-    np.testing.assert_array_equal(graspdata.near_duplicate_keep(q, cfg), [0, 2, 3])
+    np.testing.assert_array_equal(dataset.near_duplicate_keep(q, cfg), [0, 2, 3])
 
 
 def test_pipeline_synth_then_judge_resumes_and_keeps_only_successes(tmp_path):
-    cfg = graspdata.DataConfig(n_candidates=3, max_rounds=1, objects_per_call=2, synth=TINY)
+    cfg = dataset.DataConfig(n_candidates=3, max_rounds=1, objects_per_call=2, synth=TINY)
     out, cand = tmp_path / "out", tmp_path / "cand"
-    graspdata.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="synth", nthread=1)
-    files = [graspdata.candidate_path(cand, "barrett", o, 0) for o in OBJS]
+    dataset.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="synth", nthread=1)
+    files = [dataset.candidate_path(cand, "barrett", o, 0) for o in OBJS]
     assert all(f.is_file() for f in files) and not out.exists()
     mtimes = [f.stat().st_mtime_ns for f in files]
-    graspdata.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="synth", nthread=1)
+    dataset.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="synth", nthread=1)
     assert [f.stat().st_mtime_ns for f in files] == mtimes      # resumed: nothing redone
-    graspdata.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="judge", nthread=1)
+    dataset.make_data(["barrett"], OBJS, cfg, out, backend="c", cand=cand, phase="judge", nthread=1)
     hand = hands.load_hand("barrett")
     for o, f in zip(OBJS, files):
         z = np.load(f)
         assert z["q"].shape == (3, hand.nq) and z["simulated"].all()
-        p = np.load(graspdata.pair_path(out, "barrett", o))
+        p = np.load(dataset.pair_path(out, "barrett", o))
         st = json.loads(str(p["stats"]))
         assert st["n_candidates"] == 3 and st["n_success"] == int(z["success"].sum())
         assert list(p["joint_names"]) == list(hand.joint_names)
@@ -57,31 +62,31 @@ def test_pipeline_synth_then_judge_resumes_and_keeps_only_successes(tmp_path):
     # Round 0 judged (here or on another host): one later synth run makes every round the short
     # pairs' success rate asks for (here all that are left: 3 candidates cannot give 100).
     more = dataclasses.replace(cfg, max_rounds=4, min_per_pair=100)
-    graspdata.make_data(["barrett"], OBJS, more, out, backend="c", cand=cand, phase="synth", nthread=1)
-    assert all(graspdata.candidate_path(cand, "barrett", o, r).is_file() for o in OBJS for r in (1, 2, 3))
-    assert not any(graspdata.candidate_path(cand, "barrett", o, 4).is_file() for o in OBJS)
-    graspdata.make_data(["barrett"], OBJS, more, out, backend="c", cand=cand, phase="judge", nthread=1)
+    dataset.make_data(["barrett"], OBJS, more, out, backend="c", cand=cand, phase="synth", nthread=1)
+    assert all(dataset.candidate_path(cand, "barrett", o, r).is_file() for o in OBJS for r in (1, 2, 3))
+    assert not any(dataset.candidate_path(cand, "barrett", o, 4).is_file() for o in OBJS)
+    dataset.make_data(["barrett"], OBJS, more, out, backend="c", cand=cand, phase="judge", nthread=1)
     for o in OBJS:
-        st = json.loads(str(np.load(graspdata.pair_path(out, "barrett", o))["stats"]))
+        st = json.loads(str(np.load(dataset.pair_path(out, "barrett", o))["stats"]))
         assert st["rounds"] == 4 and st["n_candidates"] == 12
-        seeds = {int(np.load(graspdata.candidate_path(cand, "barrett", o, r))["seed"][0]) for r in range(4)}
+        seeds = {int(np.load(dataset.candidate_path(cand, "barrett", o, r))["seed"][0]) for r in range(4)}
         assert len(seeds) == 4                  # every round its own seed
 
 
 def test_rounds_ahead_follows_the_success_rate():
-    cfg = graspdata.DataConfig(n_candidates=256, min_per_pair=100, max_rounds=16)
-    assert graspdata.rounds_ahead(0, 0, cfg) == 1       # nothing judged: no rate to go by
-    assert graspdata.rounds_ahead(7, 1, cfg) == 14      # 93 more at 7 per round
-    assert graspdata.rounds_ahead(60, 1, cfg) == 1
-    assert graspdata.rounds_ahead(90, 2, cfg) == 1
-    assert graspdata.rounds_ahead(0, 1, cfg) == 15      # nothing held yet: all rounds left
-    assert graspdata.rounds_ahead(20, 16, cfg) == 0
+    cfg = dataset.DataConfig(n_candidates=256, min_per_pair=100, max_rounds=16)
+    assert dataset.rounds_ahead(0, 0, cfg) == 1       # nothing judged: no rate to go by
+    assert dataset.rounds_ahead(7, 1, cfg) == 14      # 93 more at 7 per round
+    assert dataset.rounds_ahead(60, 1, cfg) == 1
+    assert dataset.rounds_ahead(90, 2, cfg) == 1
+    assert dataset.rounds_ahead(0, 1, cfg) == 15      # nothing held yet: all rounds left
+    assert dataset.rounds_ahead(20, 16, cfg) == 0
 
 
 def test_batched_over_objects_matches_one_object_calls():
     hand = hands.load_hand("barrett")
     hg = synth.hand_geometry(hand, TINY)
-    ogs = [graspdata.object_geometry(o, TINY)[1] for o in OBJS]
+    ogs = [dataset.object_geometry(o, TINY)[1] for o in OBJS]
     keys = jax.numpy.stack([jax.random.split(jax.random.key(i), 2) for i in range(2)])
     many = synth.make_synth_fn(hand, TINY, over_objects=True)(hand.mjx_model, hg, synth.stack_objects(ogs), keys)
     one = synth.make_synth_fn(hand, TINY)
@@ -92,13 +97,13 @@ def test_batched_over_objects_matches_one_object_calls():
 
 
 def _committed_pairs():
-    return sorted(graspdata.GRASPS_DIR.glob("*/*.npz")) if graspdata.GRASPS_DIR.is_dir() else []
+    return sorted(dataset.GRASPS_DIR.glob("*/*.npz")) if dataset.GRASPS_DIR.is_dir() else []
 
 
 @pytest.mark.skipif(not _committed_pairs(), reason="no committed training grasps")
 def test_committed_grasp_set_is_consistent_and_resimulates():
     train = set(assets.split_objects("cmap.train"))
-    seen = set(graspdata.seen_hands())
+    seen = set(dataset.seen_hands())
     checked = set()
     for f in _committed_pairs():
         z = np.load(f)
@@ -114,16 +119,16 @@ def test_committed_grasp_set_is_consistent_and_resimulates():
             assert r.success.sum() >= 3, (f, r.summary())
         # The set's targets: >= 80 per pair, no near-duplicates left, metadata with every grasp.
         assert len(z["q"]) >= 80, f
-        assert len(graspdata.near_duplicate_keep(z["q"], graspdata.DataConfig())) == len(z["q"]), f
+        assert len(dataset.near_duplicate_keep(z["q"], dataset.DataConfig())) == len(z["q"]), f
         assert len(z["seed"]) == len(z["penetration"]) == len(z["q"])
     pairs = {(f.parent.name, f.stem) for f in _committed_pairs()}
     assert pairs == {(h, o) for h in seen for o in train}   # every seen hand x train object
     assert sum(len(np.load(f)["q"]) for f in _committed_pairs()) >= 14_000
 
 
-@pytest.mark.parametrize("name", graspdata.seen_hands())
+@pytest.mark.parametrize("name", dataset.seen_hands())
 def test_committed_contact_prior(name):
-    from mango_jax import robot_encoder
+    from mango_jax.nets import robot_encoder
     hand = hands.load_hand(name)
     c = hands.contact_prior(hand)
     if c is None:
@@ -139,32 +144,32 @@ def test_committed_contact_prior(name):
 
 
 def test_judge_prefilter_skips_far_candidates(tmp_path):
-    src = graspdata.candidate_path(graspdata.CANDIDATES_DIR, "barrett", "contactdb+alarm_clock", 0)
+    src = dataset.candidate_path(COMMITTED_CANDIDATES, "barrett", "contactdb+alarm_clock", 0)
     assert src.is_file(), f"committed candidates missing: {src}"
     z = np.load(src)
     keep = ("q", "e_max_contact_dist", "energy")
     f = tmp_path / "c.npz"
     np.savez(f, **{k: z[k][:8] for k in keep})
     thr = float(np.median(z["e_max_contact_dist"][:8]))
-    out = graspdata.judge_file(f, sim.make_scene("barrett", "contactdb+alarm_clock"), "c", thr, nthread=1)
+    out = dataset.judge_file(f, sim.make_scene("barrett", "contactdb+alarm_clock"), "c", thr, nthread=1)
     run = z["e_max_contact_dist"][:8] <= thr
     np.testing.assert_array_equal(out["simulated"], run)
     assert not out["success"][~run].any() and np.all(np.isinf(out["displacement"][~run]))
     # the simulated ones get the labels the full judgement gave them
     np.testing.assert_array_equal(out["success"][run], z["success"][:8][run])
-    again = graspdata.judge_file(f, None, "c")          # already judged: read back, not re-run
+    again = dataset.judge_file(f, None, "c")          # already judged: read back, not re-run
     np.testing.assert_array_equal(again["success"], out["success"])
 
 
 def test_labels_of_another_simulation_setting_are_judged_again(tmp_path):
     obj = "contactdb+alarm_clock"
-    z = np.load(graspdata.candidate_path(graspdata.CANDIDATES_DIR, "barrett", obj, 0))
+    z = np.load(dataset.candidate_path(COMMITTED_CANDIDATES, "barrett", obj, 0))
     held = np.flatnonzero(z["success"])[:2]          # committed candidates that hold now
     f = tmp_path / "c.npz"
     np.savez(f, **{k: z[k][held] for k in ("q", "e_max_contact_dist", "energy")})
     weak = dataclasses.replace(sim.SimConfig(), push_scale=50.0)     # pushes no grasp survives
-    first = graspdata.judge_file(f, sim.make_scene("barrett", obj, weak), "c", nthread=1)
+    first = dataset.judge_file(f, sim.make_scene("barrett", obj, weak), "c", nthread=1)
     assert not first["success"].any()
-    assert graspdata.is_judged(first, graspdata.sim_signature(weak)) and not graspdata.is_judged(first)
-    again = graspdata.judge_file(f, sim.make_scene("barrett", obj), "c", nthread=1)
-    assert graspdata.is_judged(again) and again["success"].all()
+    assert dataset.is_judged(first, dataset.sim_signature(weak)) and not dataset.is_judged(first)
+    again = dataset.judge_file(f, sim.make_scene("barrett", obj), "c", nthread=1)
+    assert dataset.is_judged(again) and again["success"].all()

@@ -4,6 +4,7 @@ from __future__ import annotations
 import filecmp
 import re
 import shutil
+from pathlib import Path
 
 import jax
 import mujoco
@@ -12,11 +13,13 @@ import pytest
 import yourdfpy
 from scipy.spatial.transform import Rotation
 
-from mango_jax import assets, hands, kinematics
-from mango_jax.urdf import HandError
+from mango_jax import assets, hands
+from mango_jax.hands import kinematics
+from mango_jax.hands.urdf import HandError
 
 HANDS = ["shadowhand", "allegro", "barrett", "sharpawave"]
 SHARED_HANDS = assets.asset_root() / "hands"
+COMMITTED = Path(__file__).resolve().parent.parent / "hands_mjcf"   # the committed conversions
 
 
 @pytest.fixture(scope="module")
@@ -132,14 +135,14 @@ def test_keypoints_skip_the_arm_chain():
 def test_make_hands_is_reproducible(tmp_path):
     out = tmp_path / "barrett"
     hands.convert(assets.hand_urdf("barrett"), out)
-    assert filecmp.cmp(out / "hand.json", hands.HANDS_DIR / "barrett" / "hand.json", shallow=False)
+    assert filecmp.cmp(out / "hand.json", COMMITTED / "barrett" / "hand.json", shallow=False)
     # The XML differs only in meshdir, which is relative to where it is written.
-    new, old = [(d / "hand.xml").read_text() for d in (out, hands.HANDS_DIR / "barrett")]
+    new, old = [(d / "hand.xml").read_text() for d in (out, COMMITTED / "barrett")]
     pat = re.compile(r'meshdir="([^"]*)"')
     assert pat.sub("", new) == pat.sub("", old)
     assert ((out / pat.search(new).group(1)).resolve()
-            == (hands.HANDS_DIR / "barrett" / pat.search(old).group(1)).resolve())
-    a, b = np.load(out / "keypoints.npz"), np.load(hands.HANDS_DIR / "barrett" / "keypoints.npz")
+            == (COMMITTED / "barrett" / pat.search(old).group(1)).resolve())
+    a, b = np.load(out / "keypoints.npz"), np.load(COMMITTED / "barrett" / "keypoints.npz")
     for k in a.files:
         np.testing.assert_array_equal(a[k], b[k])
 

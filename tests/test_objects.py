@@ -6,6 +6,7 @@ import pytest
 import trimesh
 
 from mango_jax import assets, objects
+from mango_jax.objects import decompose, mass
 
 CFG = objects.DecompositionConfig()
 
@@ -101,8 +102,8 @@ def test_committed_decompositions_cover_benchmark_and_respect_bounds(all_loaded)
     committed, _ = objects.cache_dirs()
     errors = []
     for name, obj in all_loaded.items():
-        path = committed / objects._cache_name(obj, CFG)
-        assert path.is_file(), f"{name}: run `python -m mango_jax.objects decompose --all --out {committed}`"
+        path = committed / decompose._cache_name(obj, CFG)
+        assert path.is_file(), f"{name}: run `python -m mango_jax objects decompose --all --out {committed}`"
         hulls = objects.load_hulls(path)
         assert 1 <= len(hulls) <= CFG.max_hulls
         for h in hulls:
@@ -110,7 +111,7 @@ def test_committed_decompositions_cover_benchmark_and_respect_bounds(all_loaded)
             assert h.is_watertight and h.volume > 0
             assert h.is_convex
         if obj.mesh.is_watertight:  # only these have a trustworthy reference volume
-            union = objects._union(hulls).volume
+            union = mass._union(hulls).volume
             errors.append(abs(union - obj.mesh.volume) / obj.mesh.volume)
     assert len(errors) >= 10
     assert np.median(errors) < 0.1 and max(errors) < 0.5
@@ -124,12 +125,12 @@ def test_fresh_decomposition_and_cache_hit(tmp_path, monkeypatch):
     files = list((tmp_path / "convex").glob("*.npz"))
     assert len(files) == 1 and cfg.key() in files[0].name and obj.sha256[:20] in files[0].name
     assert 1 <= len(hulls) <= 3 and all(len(h.vertices) <= 16 for h in hulls)
-    assert abs(objects._union(hulls).volume - obj.mesh.volume) / obj.mesh.volume < 0.5
+    assert abs(mass._union(hulls).volume - obj.mesh.volume) / obj.mesh.volume < 0.5
 
     def no_coacd(*a, **k):
         raise AssertionError("cache miss: CoACD ran again")
 
-    monkeypatch.setattr(objects, "_run_coacd", no_coacd)
+    monkeypatch.setattr(decompose, "_run_coacd", no_coacd)
     again = objects.convex_decomposition(obj, cfg)
     assert len(again) == len(hulls)
     for a, b in zip(hulls, again):
@@ -140,10 +141,10 @@ def test_bounded_hull_simplifies_to_vertex_bound():
     rng = np.random.default_rng(0)
     pts = rng.normal(size=(2000, 3))
     pts /= np.linalg.norm(pts, axis=1, keepdims=True)  # all on a sphere: every point is a vertex
-    hull = objects._bounded_hull(pts, 24)
+    hull = decompose.bounded_hull(pts, 24)
     assert len(hull.vertices) <= 24 and hull.is_convex
     assert hull.volume > 0.6 * (4 / 3 * np.pi)
-    assert objects._bounded_hull(np.c_[pts[:, :2], np.zeros(2000)], 24) is None  # flat
+    assert decompose.bounded_hull(np.c_[pts[:, :2], np.zeros(2000)], 24) is None  # flat
 
 
 def _write(path, text):

@@ -9,9 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from mango_jax import hands, kinematics
-from mango_jax import pretrain as P
-from mango_jax import robot_encoder as R
+from mango_jax import assets, hands
+from mango_jax.hands import kinematics
+from mango_jax.nets import robot_encoder as R
+from mango_jax.train import pretrain as P
 
 TINY = P.PretrainConfig(
     encoder=R.EncoderConfig(k=8, widths=(16, 16, 32), dim=32),
@@ -305,8 +306,7 @@ def test_evaluate_reports_per_hand_metrics():
 def test_committed_release_matches_keypoints_far_above_chance(release):
     """The committed encoders load on this machine and still do what RESULTS.md says: on the
     zero-shot hand, most keypoints' partners rank near the top (chance: top-1 1/256, rank 128.5)."""
-    from pathlib import Path
-    path = Path(P.__file__).parent / "data" / release
+    path = assets.package_data(release)
     cfg, params = P.load_release(path)
     assert cfg.no_kin == ("nokin" in release)
     m = P.evaluate(params, cfg, ["sharpawave"], n_pairs=4)["sharpawave"]

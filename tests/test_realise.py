@@ -10,7 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mango_jax import fields, handmodel
+from mango_jax import fields
+from mango_jax.hands import handmodel
 from mango_jax.dataset import field_data as fd
 from mango_jax.optim import realise as R
 

@@ -1,4 +1,4 @@
-"""Robust success (sim.evaluate_robust, simtest/variants.py) on the real hands and objects.
+"""Robust success (sim.evaluate_robust, sim/variants.py) on the real hands and objects.
 
 Each variant changes exactly what it says in the compiled model; robust = nominal AND every
 variant; a nominal failure is never robust; data-only variants share the nominal MJX compilation
@@ -6,17 +6,16 @@ and MJX gives C's labels under one of them.
 """
 import dataclasses
 import os
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
-from mango_jax import objects, sim
-from mango_jax.simtest import hand_hulls, mjx_batch, variants
+from mango_jax import dataset, hands, objects, sim
+from mango_jax.sim import hand_hulls, mjx_batch, variants
 
 HAND = "barrett"
-GRASPS = Path(__file__).resolve().parent.parent / "mango_jax" / "data" / "grasps"
+GRASPS = dataset.GRASPS_DIR
 OBJ_SHAPES = "ycb+mustard_bottle"     # 8 hulls nominally, 16 in the fine decomposition
 ROBUST_OBJ = "contactdb+alarm_clock"
 # Committed barrett grasps of alarm_clock, all nominal successes. C path (2-core CPU), object
@@ -77,9 +76,9 @@ def test_each_variant_changes_exactly_what_it_says():
     nominal = sim.make_scene(HAND, OBJ_SHAPES)
     m0 = nominal.mj_model
     hand_act = [a for a in range(m0.nu) if m0.joint(int(m0.actuator_trnid[a, 0])).name not in
-                sim.hands_lib.WRIST_JOINTS]
+                hands.WRIST_JOINTS]
     wrist_act = [a for a in range(m0.nu) if a not in hand_act]
-    hand_geoms = np.flatnonzero(m0.geom_contype == sim.hands_lib.HAND_CONTYPE)
+    hand_geoms = np.flatnonzero(m0.geom_contype == hands.HAND_CONTYPE)
     obj_geoms = np.flatnonzero(m0.geom_bodyid == nominal.obj_body)
     physics = {"actuator_gainprm", "actuator_biasprm", "dof_damping", "actuator_forcerange",
                "dof_armature", "body_mass", "body_inertia", "geom_friction", "opt.timestep",
@@ -135,9 +134,9 @@ def test_link_hulls_sit_on_the_link_meshes():
         return d.geom_xpos[g] + m.mesh_vert[a:a + n] @ d.geom_xmat[g].reshape(3, 3).T
 
     checked = 0
-    for g in np.flatnonzero(m.geom_contype == sim.hands_lib.HAND_CONTYPE):
+    for g in np.flatnonzero(m.geom_contype == hands.HAND_CONTYPE):
         vis = [k for k in range(m.ngeom) if m.geom_bodyid[k] == m.geom_bodyid[g]
-               and m.geom_group[k] == sim.hands_lib.VISUAL_GROUP and m.geom_type[k] == mujoco.mjtGeom.mjGEOM_MESH]
+               and m.geom_group[k] == hands.VISUAL_GROUP and m.geom_type[k] == mujoco.mjtGeom.mjGEOM_MESH]
         if not vis:
             continue
         v, h = np.concatenate([world(k) for k in vis]), world(g)

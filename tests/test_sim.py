@@ -157,9 +157,7 @@ def test_divergence_is_failure(q_hold):
 @pytest.mark.parametrize("hand", ["shadowhand", "allegro", "barrett", "sharpawave"])
 def test_each_hand_stable_through_protocol(hand):
     """Every hand alone, through the whole protocol, near and deep in the object: no divergence."""
-    import sys
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "experiments"))
-    import sim_grasps
+    from mango_jax.sim import grasps as sim_grasps
     h = hands.load_hand(hand)
     from mango_jax import objects
     obj = objects.load_object(OBJ)
@@ -275,7 +273,7 @@ def test_padded_hull_collides_exactly_as_the_original():
     from mujoco.mjx._src import collision_convex as cc
     from mujoco.mjx._src import mesh
     from mujoco.mjx._src.collision_types import ConvexInfo, GeomInfo
-    from mango_jax.simtest import mjx_batch
+    from mango_jax.sim import mjx_batch
 
     orig = _hull_convex(OBJ_8HULLS)     # 26 vertices, 36 faces (triangles and quads), 58 edges
     assert len(orig.vert) >= 8 and len(orig.face) < 60 and len(orig.edge) < 90
@@ -330,7 +328,7 @@ def _quat_mat(q):
 
 
 def test_padded_shape_bounds_and_errors():
-    from mango_jax.simtest import mjx_batch
+    from mango_jax.sim import mjx_batch
     pad = mjx_batch.DEFAULT_PAD
     assert (pad.n_hulls, pad.n_vert, pad.n_face, pad.face_vert, pad.n_edge) == (8, 32, 60, 20, 90)
     with pytest.raises(ValueError, match="slots"):
@@ -342,7 +340,7 @@ def test_padded_shape_bounds_and_errors():
 def test_ramped_closing_mjx_matches_c(q_hold):
     # A 1-slot padded shape (the cube has 1 hull) keeps this compilation as cheap as the cube's
     # own; the default 8-slot shape is exercised above.
-    from mango_jax.simtest import mjx_batch
+    from mango_jax.sim import mjx_batch
     ramped = sim.make_scene(HAND, OBJ, dataclasses.replace(sim.SimConfig(), ramp_time=0.6, chunk=1),
                             pad=mjx_batch.HullPad(n_hulls=1))
     c = sim.evaluate(ramped, None, q_hold, backend="c", nthread=1)

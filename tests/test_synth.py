@@ -7,14 +7,16 @@ import numpy as np
 import pytest
 from jax.test_util import check_grads
 
-from mango_jax import graspdata, hands, kinematics, objects, synth
+from mango_jax import dataset, hands, objects
+from mango_jax.hands import kinematics
+from mango_jax.optim import synth
 
 CFG = synth.SynthConfig(grid_res=48, n_sdf_samples=8000, n_object_points=256)
 
 
 @functools.lru_cache(maxsize=None)
 def _object(name):
-    return graspdata.object_geometry(name, CFG)
+    return dataset.object_geometry(name, CFG)
 
 
 def test_sdf_signs_and_distance_on_cube():
@@ -177,8 +179,8 @@ def test_hull_surface_points_lie_on_the_outer_surface_of_the_hulls():
     assert np.all(np.abs(sd).min(1) < 1e-6)              # on some hull's surface
     assert np.all(sd.min(1) > -1e-6)                     # inside none
     cfg = dataclasses_replace(CFG, object_surface="hulls")
-    _, og = graspdata.object_geometry("contactdb+alarm_clock", cfg)
+    _, og = dataset.object_geometry("contactdb+alarm_clock", cfg)
     d = np.asarray(synth.sdf(og, jnp.asarray(pts[:200], jnp.float32)))
     assert np.median(np.abs(d)) < 1.5e-3                 # grid resolution (48^3 here)
     with pytest.raises(ValueError, match="object_surface"):
-        graspdata.object_geometry("contactdb+alarm_clock", dataclasses_replace(CFG, object_surface="x"))
+        dataset.object_geometry("contactdb+alarm_clock", dataclasses_replace(CFG, object_surface="x"))

@@ -1,12 +1,12 @@
 """Training samples of the interaction-field model: (hand, object, q*) from the committed grasp set.
 
-Host side (once): every seen hand's grasps on ``cmap.train`` objects (``graspdata.load_grasps``),
-their grasp-state keypoints P_e(q*) by MJX forward kinematics, a 5% validation hold-out per
-(hand, object) pair, and the objects' primitives stacked [O, G]. Only ``cmap.train`` objects are
-ever read: a grasp on any other object is refused.
+Host side (once): every seen hand's grasps on ``cmap.train`` objects
+(:func:`mango_jax.dataset.grasps.load_grasps`), their grasp-state keypoints P_e(q*) by MJX forward
+kinematics, a 5% validation hold-out per (hand, object) pair, and the objects' primitives stacked
+[O, G]. Only ``cmap.train`` objects are ever read: a grasp on any other object is refused.
 
 Device side (per step, jitted once per hand): B grasps of one hand, a fresh pre-grasp q0 per
-sample (:func:`mango_jax.handmodel.initial_q`, the realisation's own initialisation), and the
+sample (:func:`mango_jax.hands.handmodel.initial_q`, the realisation's own initialisation), and the
 frozen robot encoder's descriptors at P_e(q0) and at P_e(q*).
 """
 from __future__ import annotations
@@ -21,10 +21,13 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from mango_jax import assets, gaussians, graspdata, handmodel
+from mango_jax import assets, gaussians
+from mango_jax.dataset.candidates import stable_seed
+from mango_jax.dataset.grasps import load_grasps
 from mango_jax.fields import PrimitiveSet, primitive_set
-from mango_jax.handmodel import HandModel, InitConfig
-from mango_jax.robot_encoder import EncoderConfig, RobotEncoder
+from mango_jax.hands import handmodel
+from mango_jax.hands.handmodel import HandModel, InitConfig
+from mango_jax.nets.robot_encoder import EncoderConfig, RobotEncoder
 
 TRAIN_SPLIT = "cmap.train"
 # Primitive sets by the ``objects`` switch: the splatting-fitted Gaussians and the two ablations.
@@ -45,7 +48,7 @@ class FieldDataConfig:
 def primitives_path(name: str, kind: str = "gaussians", root: Path | None = None) -> Path:
     if kind not in OBJECT_KINDS:
         raise ValueError(f"unknown objects kind {kind!r}; valid: {sorted(OBJECT_KINDS)}")
-    root = Path(root) if root is not None else assets.PACKAGE_DATA / "gaussians"
+    root = Path(root) if root is not None else gaussians.COMMITTED
     sub = OBJECT_KINDS[kind]
     return (root / sub if sub else root) / f"{name}.npz"
 
@@ -78,7 +81,7 @@ def split_rows(obj: np.ndarray, fraction: float, seed: int, hand: str) -> tuple[
     train, val = [], []
     for o in np.unique(obj):
         rows = np.flatnonzero(obj == o)
-        rng = np.random.default_rng(graspdata.stable_seed("field-val", seed, hand, int(o)))
+        rng = np.random.default_rng(stable_seed("field-val", seed, hand, int(o)))
         rows = rng.permutation(rows)
         k = max(1, int(round(fraction * len(rows)))) if fraction > 0 else 0
         val.append(rows[:k])
@@ -106,7 +109,7 @@ def load_hand_grasps(hm: HandModel, objects: list[str], cfg: FieldDataConfig,
     if bad:
         raise ValueError(f"objects {bad} are not in {TRAIN_SPLIT}; the field model never reads "
                          "test objects")
-    z = graspdata.load_grasps(hm.name, **({} if grasps_dir is None else {"out": grasps_dir}))
+    z = load_grasps(hm.name, **({} if grasps_dir is None else {"out": grasps_dir}))
     names = np.asarray(z["object"])
     outside = sorted(set(names.tolist()) - train_objects)
     if outside:
@@ -116,7 +119,7 @@ def load_hand_grasps(hm: HandModel, objects: list[str], cfg: FieldDataConfig,
     q = np.asarray(z["q"], np.float32)[keep]
     if q.shape[-1] != hm.nq:
         raise ValueError(f"grasps of {hm.name!r} have {q.shape[-1]} joints, the hand model {hm.nq}; "
-                         "regenerate them (graspdata data) or reconvert the hand")
+                         "regenerate them (python -m mango_jax data data) or reconvert the hand")
     obj = np.array([index[n] for n in names[keep]], np.int32)
     if len(q) == 0:
         raise ValueError(f"no grasps of {hm.name!r} on the requested objects")

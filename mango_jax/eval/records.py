@@ -8,20 +8,18 @@ A record (``<dir>/<name>.json``): date, commit, device, command, config, ``colum
     ...generated...
     <!-- /record:NAME -->
 
-is replaced by the record's table and its provenance line (``python -m mango_jax.eval.records``,
-or ``make results``). Text outside the blocks is left alone.
+is replaced by the record's table and its provenance line (``python -m mango_jax results``, or
+``make results``). Text outside the blocks is left alone.
 """
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import re
 import subprocess
-import sys
 from pathlib import Path
 
-from mango_jax.fileio import atomic_write
+from mango_jax.assets.fileio import atomic_write
 
 BLOCK = re.compile(r"(<!-- record:(?P<name>[\w.+-]+) -->\n)(?P<body>.*?)(<!-- /record:(?P=name) -->)", re.S)
 
@@ -84,21 +82,3 @@ def regenerate(results_md: str | Path, records_dir: str | Path) -> list[str]:
     if new != text:
         atomic_write(results_md, new)
     return done
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m mango_jax.eval.records",
-                                description="Regenerate RESULTS.md's record blocks from JSON records")
-    p.add_argument("--results", default="experiments/RESULTS.md")
-    p.add_argument("--records", default="experiments/results/records")
-    a = p.parse_args(argv)
-    try:
-        print("regenerated:", ", ".join(regenerate(a.results, a.records)) or "none")
-    except (ValueError, FileNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -8,23 +8,24 @@ mean over objects per seed), diversity (std of each joint over successes, averag
 penetration at the predicted pose (mm), synthesis time per grasp and grasps/s.
 
     python -m mango_jax eval run --out runs/eval [--config.n_per_object=100 --config.seeds=0,1,2]
-    python -m mango_jax eval table --out runs/eval
+    python -m mango_jax eval table --out runs/eval [--baseline experiments/results/graspdata_baseline]
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import io
 import json
-import sys
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
 
-from mango_jax import api, assets, config as config_lib, graspdata, handmodel, hands, pretrain, sim
-from mango_jax.fileio import atomic_write
+from mango_jax import api, assets, config as config_lib, hands, sim
+from mango_jax.assets.fileio import atomic_write
+from mango_jax.dataset.candidates import sim_signature, stable_seed
+from mango_jax.dataset.grasps import joint_diversity
+from mango_jax.hands import handmodel
 from mango_jax.optim import RealiseConfig
 
 SPLITS = ("cmap.test", "ycb_novel.test")
@@ -48,7 +49,7 @@ class EvalConfig:
 
 
 def eval_hands(cfg: EvalConfig) -> list[str]:
-    return list(cfg.hands) or pretrain.split_hands("seen") + pretrain.split_hands("unseen")
+    return list(cfg.hands) or assets.split_hands("seen") + assets.split_hands("unseen")
 
 
 def result_path(out: Path, hand: str, split: str, obj: str, seed: int) -> Path:
@@ -87,14 +88,14 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
             prims = api.load_primitives(obj, fm.cfg.data.objects)
             scene = sim.make_scene(hand, obj)
             cur = (hand, obj)
-        key = jax.random.fold_in(jax.random.key(seed), graspdata.stable_seed("eval", hand, obj) % (2**31))
+        key = jax.random.fold_in(jax.random.key(seed), stable_seed("eval", hand, obj) % (2**31))
         t = time.perf_counter()
         q, _ = synth(fm, hm, prims, key, n=cfg.n_per_object, cfg=rcfg)
         q = np.asarray(jax.block_until_ready(q))
         t_synth = time.perf_counter() - t
         arrays = dict(q=q.astype(np.float32), synth_seconds=np.float64(t_synth),
                       joint_names=np.asarray(hands.load_hand(hand).joint_names),
-                      sim_config=np.asarray(graspdata.sim_signature()))
+                      sim_config=np.asarray(sim_signature()))
         for b in cfg.backends:
             t = time.perf_counter()
             r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
@@ -114,7 +115,7 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
     """{(hand, split, backend): mean, std, per_seed, diversity, penetration_mm, s_per_grasp, n_objects}."""
     out = Path(out)
     cfg = cfg or config_lib.config_from_dict(json.loads((out / "config.json").read_text()), EvalConfig)
-    sig = graspdata.sim_signature()
+    sig = sim_signature()
     res = {}
     for hand in eval_hands(cfg):
         for split in cfg.splits:
@@ -137,7 +138,7 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                 q_ok = np.concatenate(qs) if qs else np.zeros((0, 1))
                 res[(hand, split, b)] = dict(
                     mean=float(per_seed.mean()), std=float(per_seed.std()), per_seed=per_seed.tolist(),
-                    diversity=graspdata.joint_diversity(q_ok) if len(q_ok) > 1 else float("nan"),
+                    diversity=joint_diversity(q_ok) if len(q_ok) > 1 else float("nan"),
                     penetration_mm=float(np.mean(pen)), s_per_grasp=t_s / max(n_q, 1),
                     n_objects=len(per_obj), n_expected=len(assets.split_objects(split)[:cfg.objects_limit or None]))
     return res
@@ -146,7 +147,7 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
 def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
     """Table I in the paper's layout: one row per method x judge, columns (split, hand)."""
     hands_ = eval_hands(cfg)
-    unseen = set(pretrain.split_hands("unseen"))
+    unseen = set(assets.split_hands("unseen"))
     cols = [(s, h) for s in cfg.splits for h in hands_]
     head = "| method | judge | " + " | ".join(f"{s} {h}{' (zero-shot)' if h in unseen else ''}"
                                              for s, h in cols) + " |"
@@ -169,37 +170,3 @@ def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
                          (f"{seen_avg:.2f} (seen avg)" if seen_avg is not None else "-"))
         lines.append(f"| {name} | Isaac Gym | " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    cmd = argv.pop(0) if argv and argv[0] in ("run", "table") else "run"
-    p = argparse.ArgumentParser(prog=f"python -m mango_jax eval {cmd}",
-                                description="Table I: synthesise and judge on the test splits. "
-                                            "Config overrides: --config.KEY=VALUE.")
-    p.add_argument("--out", default="runs/eval")
-    p.add_argument("--markdown", default=None, help="table: also write the table to this file")
-    p.add_argument("--no-progress", action="store_true")
-    args, rest = p.parse_known_args(argv)
-    try:
-        cfg = config_lib.apply_overrides(EvalConfig(), config_lib.parse_cli_overrides(rest))
-        if cmd == "run":
-            print(json.dumps(run(cfg, args.out, progress=not args.no_progress)))
-        res = table(args.out, cfg if cmd == "run" else None)
-        saved = cfg if cmd == "run" else config_lib.config_from_dict(
-            json.loads((Path(args.out) / "config.json").read_text()), EvalConfig)
-        md = markdown(res, saved, graspdata.baseline_table(hand_names=pretrain.split_hands("seen"),
-                                                           splits=saved.splits))
-        print(md)
-        atomic_write(Path(args.out) / "table1.json",
-                     json.dumps({"|".join(k): v for k, v in res.items()}, indent=1) + "\n")
-        if args.markdown:
-            atomic_write(Path(args.markdown), md + "\n")
-    except (ValueError, FileNotFoundError, KeyError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,11 +1,14 @@
-"""Command line: ``python -m mango_jax.gaussians {fit,quality,sheet} ...``.
+"""Command line: ``python -m mango_jax gaussians {fit,quality,sheet} ...``.
 
-  fit [OBJECT|MESH_PATH ...] [--all] [--out DIR] [--config gpu|cpu] [--set key=value ...] [--force]
+  fit [OBJECT|MESH_PATH ...] [--all] [--out DIR] [--preset gpu|cpu] [--config.KEY=VALUE ...] [--force]
       Fit Gaussians (+ both ablation variants) per object; writes DIR/<name>.npz and .ply,
-      DIR/mesh_fitted/<name>.npz, DIR/point_cloud/<name>.npz. Done objects are skipped (resume) unless their mesh changed.
-  quality [--out DIR] [--json FILE] [--markdown FILE]
-      Metrics of all three methods for every fitted object; per-object table + summary.
-  sheet [--out DIR] [--png FILE] [--variants]
+      DIR/mesh_fitted/<name>.npz, DIR/point_cloud/<name>.npz (DIR default runs/gaussians; the
+      committed fits are mango_jax/data/gaussians). Done objects are skipped (resume) unless their
+      mesh changed. Overrides of the preset's FitConfig are checked before anything is written.
+  quality [--fits DIR] [--json FILE] [--markdown FILE]
+      Metrics of all three methods for every fitted object in DIR (default: the committed fits);
+      per-object table + summary.
+  sheet [--fits DIR] --png FILE [--variants]
       Contact sheet of the primitives as oriented discs.
 """
 from __future__ import annotations
@@ -21,34 +24,30 @@ from pathlib import Path
 
 import numpy as np
 
-DEFAULT_OUT = Path(__file__).resolve().parent.parent / "data" / "gaussians"
+from mango_jax import assets
+from mango_jax import config as config_lib
+from mango_jax.assets.fileio import atomic_write
+from mango_jax.gaussians.io import COMMITTED
+
+DEFAULT_OUT = assets.DEFAULT_OUT / "gaussians"
 VARIANTS = ("mesh_fitted", "point_cloud")
+PRESETS = ("gpu", "cpu")
 
 
 def _file_name(name: str) -> str:
     return name.replace("/", "_")
 
 
-def _parse_sets(items):
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"--set {item!r}: expected key=value, e.g. --set render.size=128")
-        k, v = item.split("=", 1)
-        out[k] = v
-    return out
-
-
 def _config(args):
+    """The preset's FitConfig with the --config overrides (ValueError on a bad key or value)."""
     from mango_jax.gaussians import config
-    cfg = config.cpu_config() if args.config == "cpu" else config.default_config()
-    return config.override(cfg, _parse_sets(args.set))
+    cfg = config.cpu_config() if args.preset == "cpu" else config.default_config()
+    return config.override(cfg, args.overrides)
 
 
 def cmd_fit(args) -> int:
     import jax
     from tqdm import tqdm
-    from mango_jax import assets
     from mango_jax.gaussians import config as cfgmod, fit, io, variants
     from mango_jax.gaussians.mesh import load_mesh
 
@@ -59,7 +58,7 @@ def cmd_fit(args) -> int:
         raise SystemExit("fit: give object names / mesh paths, or --all for the 87 benchmark objects")
     cfg = _config(args)
     out = Path(args.out)
-    print(f"gaussians fit: {len(targets)} objects -> {out}; config={args.config} "
+    print(f"gaussians fit: {len(targets)} objects -> {out}; preset={args.preset} "
           f"devices={jax.devices()}", flush=True)
     todo, stale, loaded = [], 0, {}
     for t in targets:
@@ -93,7 +92,7 @@ def cmd_fit(args) -> int:
         t0 = time.perf_counter()
         prim = fit.fit_mesh(mi, cfg, timings=timings)
         timings["total"] = time.perf_counter() - t0
-        meta = {"config_name": args.config, "config": cfgmod.to_dict(cfg), "timings": timings,
+        meta = {"config_name": args.preset, "config": cfgmod.to_dict(cfg), "timings": timings,
                 "mesh_sha256": mi.sha256, "repairs": list(mi.repairs),
                 "date": datetime.datetime.now().isoformat(timespec="seconds"),
                 "backend": jax.default_backend(), "jax": jax.__version__, "host": platform.node()}
@@ -135,10 +134,10 @@ def cmd_quality(args) -> int:
     from mango_jax.gaussians import quality
     from mango_jax.gaussians.mesh import load_mesh
 
-    out = Path(args.out)
+    out = Path(args.fits)
     rows = _load_all(out)
     if not rows:
-        raise SystemExit(f"quality: no fitted objects in {out}; run `python -m mango_jax.gaussians fit` first")
+        raise SystemExit(f"quality: no fitted objects in {out}; run `python -m mango_jax gaussians fit` first")
     result = {}
     for r in tqdm(rows, desc="quality", unit="obj"):
         mesh = load_mesh(r["name"]).mesh
@@ -152,8 +151,7 @@ def cmd_quality(args) -> int:
     secs = [v["seconds"] for v in result.values() if v.get("seconds") is not None]
     payload = {"summary": summary, "objects": result, "seconds_per_object_mean": float(np.mean(secs)) if secs else None}
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(payload, indent=1, sort_keys=True))
+        atomic_write(Path(args.json), json.dumps(payload, indent=1, sort_keys=True))
     lines = ["| method | " + " | ".join(METRIC_COLS) + " |", "|---" * (len(METRIC_COLS) + 1) + "|"]
     for m in methods:
         lines.append(f"| {m} | " + " | ".join(f"{summary[m][c]['mean']:.3g} ({summary[m][c]['median']:.3g})"
@@ -168,7 +166,7 @@ def cmd_quality(args) -> int:
     text = "\n".join(lines) + "\n\nPer object (ga = Gaussians, me = mesh-fitted, po = point cloud):\n\n" + "\n".join(per)
     print("\n".join(lines))
     if args.markdown:
-        Path(args.markdown).write_text(text + "\n")
+        atomic_write(Path(args.markdown), text + "\n")
     return 0
 
 
@@ -178,7 +176,7 @@ def cmd_sheet(args) -> int:
     import matplotlib.pyplot as plt
     from mango_jax.gaussians import quality
 
-    rows = _load_all(Path(args.out))
+    rows = _load_all(Path(args.fits))
     if args.limit:
         rows = rows[:args.limit]
     methods = ("gaussians",) + VARIANTS if args.variants else ("gaussians",)
@@ -202,26 +200,33 @@ def cmd_sheet(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mango_jax.gaussians", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m mango_jax gaussians", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser("fit", help="fit Gaussians and both variants")
     f.add_argument("objects", nargs="*", help="benchmark names (dataset+name) or mesh paths")
     f.add_argument("--all", action="store_true", help="every benchmark object (assets.all_objects())")
-    f.add_argument("--out", default=str(DEFAULT_OUT))
-    f.add_argument("--config", choices=("gpu", "cpu"), default="gpu",
+    f.add_argument("--out", default=str(DEFAULT_OUT), help=f"output folder (default {DEFAULT_OUT})")
+    f.add_argument("--preset", choices=PRESETS, default="gpu",
                    help="gpu: full-resolution defaults; cpu: small 2-core setting")
-    f.add_argument("--set", action="append", metavar="KEY=VALUE", help="dotted config override")
     f.add_argument("--force", action="store_true", help="refit objects that are already done")
     q = sub.add_parser("quality", help="metrics of all three methods")
-    q.add_argument("--out", default=str(DEFAULT_OUT))
+    q.add_argument("--fits", default=str(COMMITTED), help="fitted objects (default: the committed)")
     q.add_argument("--json")
     q.add_argument("--markdown")
     s = sub.add_parser("sheet", help="contact sheet of oriented discs")
-    s.add_argument("--out", default=str(DEFAULT_OUT))
+    s.add_argument("--fits", default=str(COMMITTED), help="fitted objects (default: the committed)")
     s.add_argument("--png", required=True)
     s.add_argument("--variants", action="store_true", help="one row per object: all three methods")
     s.add_argument("--limit", type=int, default=0)
     s.add_argument("--dpi", type=int, default=100)
-    args = ap.parse_args(argv)
+    args, rest = ap.parse_known_args(argv)
+    try:
+        args.overrides = config_lib.parse_cli_overrides(rest)
+        if args.cmd != "fit" and args.overrides:
+            raise ValueError(f"{args.cmd} takes no --config overrides")
+        if args.cmd == "fit":
+            _config(args)    # checked before anything is written
+    except ValueError as e:
+        ap.error(str(e))
     return {"fit": cmd_fit, "quality": cmd_quality, "sheet": cmd_sheet}[args.cmd](args)

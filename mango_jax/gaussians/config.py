@@ -2,13 +2,16 @@
 
 ``default_config()`` is the full-resolution (GPU) setting; ``cpu_config()`` is a small setting for
 2-core CPUs (it is what produced the committed files). Override fields by dotted key with
-``override(cfg, {"render.size": 96, "refine.tau_f": 0.004})``. Configs are frozen and hashable, so they
-can be static arguments of ``jax.jit``.
+``override(cfg, {"render.size": 96, "refine.tau_f": 0.004})`` (the project's one config system,
+:mod:`mango_jax.config`; on the CLI ``--config.render.size=96``). Configs are frozen and hashable,
+so they can be static arguments of ``jax.jit``.
 """
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+
+from mango_jax.config import apply_overrides
 
 
 @dataclass(frozen=True)
@@ -129,24 +132,25 @@ def cpu_config() -> FitConfig:
     })
 
 
+# The test budget on top of cpu_config(): about a minute per object on 2 cores (the test suite's
+# and experiments/gaussians_edge_probe.py's setting, not a fitting quality).
+TINY = {
+    "render.size": 32, "render.n_views": 10, "render.tile": 8, "render.tile_k": 64,
+    "densify.iters": 150, "densify.capacity": 512, "densify.init_points": 256,
+    "densify.densify_from": 20, "densify.densify_until": 120, "densify.densify_every": 20,
+    "densify.opa_warmup": 50, "refine.iters": 100, "refine.n_samples": 2048,
+}
+
+
+def tiny_config() -> FitConfig:
+    """cpu_config() with the :data:`TINY` test budget."""
+    return override(cpu_config(), TINY)
+
+
 def override(cfg, updates: dict):
-    """Return ``cfg`` with dotted-key ``updates`` applied; unknown keys raise KeyError listing valid ones."""
-    for key, value in updates.items():
-        parts = key.split(".")
-        cfg = _set(cfg, parts, value, key)
-    return cfg
-
-
-def _set(obj, parts, value, full):
-    names = {f.name for f in dataclasses.fields(obj)}
-    if parts[0] not in names:
-        raise KeyError(f"unknown config key {full!r}: {parts[0]!r} is not one of {sorted(names)}")
-    if len(parts) == 1:
-        old = getattr(obj, parts[0])
-        if dataclasses.is_dataclass(old):
-            raise KeyError(f"config key {full!r} names a group; give one of its fields")
-        return dataclasses.replace(obj, **{parts[0]: type(old)(value)})
-    return dataclasses.replace(obj, **{parts[0]: _set(getattr(obj, parts[0]), parts[1:], value, full)})
+    """Return ``cfg`` with dotted-key ``updates`` applied (typed values, or strings parsed by the
+    field's type); an unknown key raises ValueError listing the valid ones (mango_jax.config)."""
+    return apply_overrides(cfg, updates)
 
 
 def to_dict(cfg) -> dict:

@@ -17,9 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from mango_jax.assets import package_data
+from mango_jax.assets.fileio import atomic_path
 from mango_jax.gaussians.fit import Primitives
-from mango_jax.fileio import atomic_path
 
+COMMITTED = package_data("gaussians")    # the committed fits of the benchmark objects (read only)
 SH_C0 = 0.28209479177387814
 PLY_FIELDS = ("x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2", "opacity",
               "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3")
@@ -60,7 +62,7 @@ def load_npz(path: str | Path) -> tuple[Primitives, dict]:
     """Read a primitives npz -> (Primitives, info dict with name, kind, has_covariance, meta)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist; fit it with `python -m mango_jax.gaussians fit`")
+        raise FileNotFoundError(f"{path} does not exist; fit it with `python -m mango_jax gaussians fit`")
     with np.load(path, allow_pickle=False) as z:
         p = Primitives(*(z[k].astype(np.float32) for k in Primitives._fields))
         info = {"name": str(z["name"]), "kind": str(z["kind"]), "has_covariance": bool(z["has_covariance"]),

@@ -1,4 +1,8 @@
-"""Networks of the method: the interaction-field model (the robot encoder is ``mango_jax.robot_encoder``)."""
+"""Networks of the method (Flax linen, pure ``apply`` functions).
+
+- :mod:`.robot_encoder`: the morpho-kinematic robot encoder E_robot, its FK decoder and losses;
+- :mod:`.field_net`: the interaction-field model (CVAE over keypoint descriptors and primitives).
+"""
 from mango_jax.nets.field_net import FieldNet, FieldNetConfig
 
 __all__ = ["FieldNet", "FieldNetConfig"]

@@ -1,8 +1,10 @@
-"""Optimisation stages of the method: grasp realisation from a target field (paper Sec. III-F).
+"""Optimisation over q: the method's grasp realisation and the optimisation baseline.
 
-``mango_jax.optim.realise`` is the module (the one-grasp function is
-``mango_jax.optim.realise.realise``; it is not re-exported here, so the module stays importable
-under its own name). The batch entry point and the losses are re-exported.
+- :mod:`.realise`: grasp realisation from a target field (paper Sec. III-F; the one-grasp
+  function is ``mango_jax.optim.realise.realise``, not re-exported, so the module stays
+  importable under its own name); the batch entry point and the losses are re-exported here;
+- :mod:`.synth`: the optimisation baseline, hand-agnostic DexGraspNet-style annealed energy
+  minimisation, which also makes the training grasp set (:mod:`mango_jax.dataset`).
 """
 from .realise import (RealiseConfig, best_of, guide_loss, loss_terms, pair_distances, pen_loss,
                       realise_batch, self_loss)

@@ -1,7 +1,7 @@
 """Grasp realisation (paper Sec. III-F): the hand configuration whose field matches a target field.
 
-From a pre-grasp q0 (:func:`mango_jax.handmodel.initial_q`) and a target field M^ [N, G] (the
-network's prediction, or the ground truth M* for the oracle), minimise over q [Q]::
+From a pre-grasp q0 (:func:`mango_jax.hands.handmodel.initial_q`) and a target field M^ [N, G]
+(the network's prediction, or the ground truth M* for the oracle), minimise over q [Q]::
 
     L(q) = lambda_guide * L_guide + lambda_pen * L_pen + lambda_self * L_self
 
@@ -17,14 +17,14 @@ network's prediction, or the ground truth M* for the oracle), minimise over q [Q
 The optimiser is Adam on q (a per-coordinate step of about ``lr`` rad for the wrist rotation and
 joints, ``lr_trans`` m for the wrist translation, cosine-decayed to ``lr_final`` of itself), one
 ``lax.scan`` over ``steps``; after each step q is projected onto the feasible set
-(:func:`mango_jax.handmodel.project_q`: joints inside their limits, mimic followers set from their
-leaders, a leader confined to where its followers stay inside theirs; the wrist is free). One
+(:func:`mango_jax.hands.handmodel.project_q`: joints inside their limits, mimic followers set from
+their leaders, a leader confined to where its followers stay inside theirs; the wrist is free). One
 setting for every hand; nothing here depends on a hand's name.
 
-Everything is pure and jittable: the hand (a :class:`~mango_jax.handmodel.HandModel` pytree),
-the object's primitives and the target field are arguments, so one compilation per hand serves
-every object of G primitives. :func:`realise` is one grasp (vmap it); :func:`realise_batch` is
-the jitted batch.
+Everything is pure and jittable: the hand (a :class:`~mango_jax.hands.handmodel.HandModel`
+pytree), the object's primitives and the target field are arguments, so one compilation per hand
+serves every object of G primitives. :func:`realise` is one grasp (vmap it); :func:`realise_batch`
+is the jitted batch.
 """
 from __future__ import annotations
 
@@ -34,9 +34,10 @@ import functools
 import jax
 import jax.numpy as jnp
 
-from mango_jax import fields, handmodel
+from mango_jax import fields
+from mango_jax.hands import handmodel
 from mango_jax.fields import PrimitiveSet
-from mango_jax.handmodel import HandModel
+from mango_jax.hands.handmodel import HandModel
 
 
 @dataclasses.dataclass(frozen=True)

@@ -12,14 +12,13 @@ parameters replicated). Checkpoints (orbax) in ``<workdir>/checkpoints``, the re
 ``<workdir>/config.json``, metrics in ``<workdir>/metrics.jsonl``; SIGINT and the time limit save
 a checkpoint before returning.
 
-CLI::
+CLI (:mod:`mango_jax.train.cli`)::
 
     python -m mango_jax train --workdir runs/field [--config.epochs=150 --config.time_limit_s=540]
     python -m mango_jax train export --workdir runs/field --out mango_jax/data/field_model.msgpack
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import functools
 import json
@@ -39,13 +38,16 @@ import numpy as np
 import optax
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
-from mango_jax import assets, config as config_lib, fields, handmodel, pretrain
-from mango_jax.runs import check_resumable, checkpoint_manager, restore_latest
+from mango_jax import assets, config as config_lib, fields
+from mango_jax.assets.fileio import atomic_write
 from mango_jax.dataset import field_data as fd
-from mango_jax.fileio import atomic_write
+from mango_jax.hands import handmodel
 from mango_jax.nets.field_net import FieldNet, FieldNetConfig
+from mango_jax.nets.robot_encoder import RobotEncoder
+from mango_jax.train import pretrain
+from mango_jax.train.runs import check_resumable, checkpoint_manager, restore_latest
 
-RELEASE = assets.PACKAGE_DATA / "field_model.msgpack"
+RELEASE = assets.package_data("field_model.msgpack")   # read only
 ENCODERS = {"full": "robot_encoder.msgpack", "nokin": "robot_encoder_nokin.msgpack"}
 FORMAT = "mango-field-model-v1"
 
@@ -124,8 +126,8 @@ class FieldData:
 
 
 def load_data(cfg: FieldTrainConfig) -> FieldData:
-    names = list(cfg.train_hands) or pretrain.split_hands(cfg.hands_split)
-    allowed = pretrain.split_hands(cfg.hands_split)
+    names = list(cfg.train_hands) or assets.split_hands(cfg.hands_split)
+    allowed = assets.split_hands(cfg.hands_split)
     bad = [n for n in names if n not in allowed]
     if bad:
         raise ValueError(f"train_hands {bad} are not in hands.{cfg.hands_split} ({allowed}); unseen "
@@ -432,7 +434,7 @@ def load_checkpoint(workdir: str | os.PathLike) -> tuple[FieldTrainConfig, Any, 
     return cfg, state.params, int(state.step), data
 
 
-def export_release(workdir: str | os.PathLike, out: str | os.PathLike = RELEASE) -> Path:
+def export_release(workdir: str | os.PathLike, out: str | os.PathLike) -> Path:
     """One msgpack file: params, config, data hash, steps and epochs seen, encoder used."""
     cfg, params, step, data = load_checkpoint(workdir)
     enc = encoder_path(cfg)
@@ -487,44 +489,6 @@ def load_release(path: str | os.PathLike = RELEASE, encoder: str | os.PathLike |
                       enc_cfg=enc_cfg.encoder, meta_json=json.dumps(meta, sort_keys=True))
 
 
-# ------------------------------------------------------------------------------------ CLI
-
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    cmd = argv.pop(0) if argv and argv[0] in ("fit", "export", "evaluate") else "fit"
-    p = argparse.ArgumentParser(prog=f"python -m mango_jax train {cmd}",
-                                description="Train / evaluate / export the interaction-field model. "
-                                "Config overrides: --config.KEY=VALUE (e.g. --config.epochs=10, "
-                                "--config.fields=euclidean, --config.data.objects=pointcloud, "
-                                "--config.encoder=nokin, --config.net.d=64).")
-    p.add_argument("--workdir", default="runs/field")
-    p.add_argument("--out", default=None, help="export: release file (default the package's)")
-    p.add_argument("--no-progress", action="store_true")
-    args, rest = p.parse_known_args(argv)
-    try:
-        overrides = config_lib.parse_cli_overrides(rest)
-        if cmd == "fit":
-            cfg = validate(config_lib.apply_overrides(FieldTrainConfig(), overrides))
-            print(json.dumps(config_lib.config_to_dict(cfg)), flush=True)
-            print(json.dumps(train(cfg, args.workdir, progress=not args.no_progress)), flush=True)
-        elif cmd == "evaluate":
-            cfg, params, step, data = load_checkpoint(args.workdir)
-            cfg = config_lib.apply_overrides(cfg, overrides)
-            res = evaluate(params, data, cfg)
-            atomic_write(Path(args.workdir) / "eval.json", json.dumps(res, indent=1) + "\n")
-            print(json.dumps(res, indent=1))
-        else:
-            print(export_release(args.workdir, args.out or RELEASE))
-    except (ValueError, FileNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def predict_field(fm: FieldModel, hm: handmodel.HandModel, prims: fields.PrimitiveSet, q0: jax.Array,
                   z: jax.Array, p_star: jax.Array | None = None) -> jax.Array:
     """M^ [N, G] for one pre-grasp q0 [Q] and latent z [dz] (jittable; vmap for a batch).
@@ -532,7 +496,6 @@ def predict_field(fm: FieldModel, hm: handmodel.HandModel, prims: fields.Primiti
     With ``p_star`` [N, 3] (grasp-state keypoints) z is read as posterior noise, i.e. the field is
     the model's reconstruction of that grasp; without it z is a prior sample N(0, I).
     """
-    from mango_jax.robot_encoder import RobotEncoder
     enc = RobotEncoder(fm.enc_cfg)
     net = FieldNet(fm.cfg.net)
     p0 = handmodel.keypoints(hm, q0)

@@ -1,10 +1,10 @@
 """Hand collision as convex hulls of each link's mesh (a robust-success variant, ``variants.py``).
 
-The converted hand collides through one fitted primitive per link (``hands.py``: box, capsule or
+The converted hand collides through one fitted primitive per link (``hands.mjcf``: box, capsule or
 sphere, group 3). This module builds the alternative a reviewer could equally have chosen: per
 link, the convex hull of the same surface the primitive was fitted to (``urdf.link_surface``:
 the link's visual meshes, else its collision ones, read from the hand's URDF), bounded to
-``max_vertices`` vertices (``objects._bounded_hull``: farthest-point subset of the hull's
+``max_vertices`` vertices (``objects.bounded_hull``: farthest-point subset of the hull's
 vertices, so the bounded hull lies inside the exact one), in the link's body frame. It replaces
 the link's ``<link>_collision`` geom in the scene spec with a mesh geom of the same contact bits,
 friction and condim, so nothing else of the scene changes.
@@ -20,9 +20,9 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from .. import assets
-from .. import objects as objects_lib
-from ..urdf import link_surface, read_urdf
+from mango_jax import assets
+from mango_jax import objects as objects_lib
+from mango_jax.hands.urdf import link_surface, read_urdf
 
 MAX_VERTICES = 32          # per link hull, the object hulls' bound (DecompositionConfig)
 
@@ -45,7 +45,7 @@ def link_hulls(hand_name: str, urdf_path: str, max_vertices: int = MAX_VERTICES)
         surf = link_surface(link)
         if surf is None:
             continue
-        hull = objects_lib._bounded_hull(np.asarray(surf.vertices, np.float64), max_vertices)
+        hull = objects_lib.bounded_hull(np.asarray(surf.vertices, np.float64), max_vertices)
         if hull is None:       # flat link surface: keep its primitive
             continue
         out[name] = (np.asarray(hull.vertices, np.float64), np.asarray(hull.faces, np.int32))

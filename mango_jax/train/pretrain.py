@@ -1,10 +1,8 @@
 """Pretraining of the morpho-kinematic robot encoder (paper Sec. III-D): data, step, loop, metrics.
 
-Data: each step takes one seen hand (round robin; the list is the ``hands.<split>`` entry of
-``mango_jax/data/splits/benchmark.json``) and ``batch_size`` pairs ``(q1, q2)`` drawn uniformly
-within the hand's bounds, wrist pose included (:func:`mango_jax.kinematics.sample_q`), turned
-into keypoints by MJX forward kinematics on the device. Every hand has K keypoints, so the
-batch has the same shapes for every hand: the train step compiles once, the sampler once per hand.
+Data (:mod:`mango_jax.dataset.pairs`): each step takes one seen hand (round robin; the list is
+the ``hands.<split>`` entry of ``mango_jax/data/splits/benchmark.json``) and ``batch_size`` pairs
+``(q1, q2)`` of random configurations, as keypoints computed on the device.
 
 Step: ``train_step(state, batch) -> (state, metrics)``, pure and jitted. ``L_pre = L_morph +
 kin_weight * L_kin`` (paper: kin_weight = 1). With ``no_kin`` (the paper's "w/o kinematic
@@ -14,21 +12,19 @@ on ``stop_gradient(Phi)``, as a probe, so both encoders get the same reconstruct
 Loop: tqdm progress, orbax checkpoints in ``<workdir>/checkpoints`` (resumed automatically),
 resolved config in ``<workdir>/config.json``, log lines in ``<workdir>/metrics.jsonl``.
 
-CLI::
+CLI (:mod:`mango_jax.train.cli`)::
 
-    python -m mango_jax.pretrain [train] --workdir runs/pretrain --config.steps=20000
-    python -m mango_jax.pretrain train --workdir runs/pretrain_nokin --config.no_kin=true
-    python -m mango_jax.pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin
-    python -m mango_jax.pretrain export --workdir runs/pretrain --out robot_encoder.msgpack
+    python -m mango_jax pretrain [train] --workdir runs/pretrain --config.steps=20000
+    python -m mango_jax pretrain train --workdir runs/pretrain_nokin --config.no_kin=true
+    python -m mango_jax pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin
+    python -m mango_jax pretrain export --workdir runs/pretrain --out robot_encoder.msgpack
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import functools
 import json
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -39,21 +35,23 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from jax.scipy.spatial.transform import Rotation
 
-from . import assets, hands, kinematics
-from . import config as _config
-from .config import apply_overrides, config_to_dict
-from .runs import check_resumable, checkpoint_manager, restore_latest
-from .fileio import atomic_write
-from .robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame, RobotEncoder,
-                            chain_code, chain_index, contact_weights, kin_loss, match_ranks,
-                            morph_loss, param_count)
+from mango_jax import config as _config
+from mango_jax import hands
+from mango_jax.assets import split_hands
+from mango_jax.assets.fileio import atomic_write
+from mango_jax.config import apply_overrides, config_to_dict
+from mango_jax.dataset.pairs import HandArrays, HandSampler, PairBatch, make_sampler
+from mango_jax.nets.robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame,
+                                          RobotEncoder, kin_loss, match_ranks, morph_loss,
+                                          param_count)
+from mango_jax.train.runs import check_resumable, checkpoint_manager, restore_latest
 
 __all__ = [
     "PretrainConfig", "PairBatch", "TrainState", "HandSampler", "apply_overrides", "config_to_dict",
     "config_from_dict", "make_sampler", "init_state", "make_train_step", "loss_fn", "train",
-    "evaluate", "load_checkpoint", "export_release", "load_release", "make_encode_fn", "main",
+    "evaluate", "load_checkpoint", "export_release", "load_release", "make_encode_fn",
+    "split_hands", "training_hands", "HandArrays",
 ]
 
 
@@ -99,15 +97,6 @@ def config_from_dict(d: dict, cls=PretrainConfig):
     return _config.config_from_dict(d, cls)
 
 
-def split_hands(split: str) -> list[str]:
-    """Hand names of a ``hands`` entry of the benchmark split file (``seen``, ``unseen``)."""
-    table = assets.load_splits().get("hands", {})
-    if split not in table or not isinstance(table[split], list):
-        valid = [k for k, v in table.items() if isinstance(v, list)]
-        raise ValueError(f"unknown hands split {split!r} in {assets.SPLITS_PATH}; valid: {valid}")
-    return list(table[split])
-
-
 def training_hands(cfg: PretrainConfig) -> list[str]:
     """The hands this config trains on; refuses any hand outside the split (e.g. unseen ones)."""
     allowed = split_hands(cfg.split)
@@ -117,109 +106,6 @@ def training_hands(cfg: PretrainConfig) -> list[str]:
         raise ValueError(f"train_hands {bad} are not in the benchmark split hands.{cfg.split} "
                          f"({allowed}); unseen hands must never be used for pretraining")
     return names
-
-
-# ------------------------------------------------------------------------------------ data
-
-@flax.struct.dataclass
-class PairBatch:
-    """One step of data: B configuration pairs of one hand.
-
-    p1, p2: [B, K, 3] keypoints (metres, world); code1, code2: [B, K, S, 4] chain codes;
-    palm1, palm2: PalmFrame [B]; weights: [K] contact weights (mean 1).
-    """
-    p1: jax.Array
-    p2: jax.Array
-    code1: jax.Array
-    code2: jax.Array
-    palm1: PalmFrame
-    palm2: PalmFrame
-    weights: jax.Array
-
-
-@flax.struct.dataclass
-class HandArrays:
-    """Per-hand device arrays the sampler needs (jit arguments, not closures)."""
-    model: Any                      # mjx.Model
-    keypoints: kinematics.Keypoints
-    chain: jax.Array                # [K, S] int32 qpos addresses (-1 = empty)
-    q_lower: jax.Array              # [Q]
-    q_upper: jax.Array              # [Q]
-    weights: jax.Array              # [K]
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class HandSampler:
-    """A hand's arrays plus its jitted pair sampler ``sample(key, arrays) -> PairBatch``."""
-    name: str
-    arrays: HandArrays
-    sample: Callable[[jax.Array, HandArrays], PairBatch]
-
-    def __call__(self, key: jax.Array) -> PairBatch:
-        return self.sample(key, self.arrays)
-
-
-def _palm_body(hand) -> int:
-    """Body carrying the wrist DoF (qpos 0..5): its frame is the palm frame of the decoder."""
-    m = hand.mj_model
-    n_wrist = hand.nq - hand.n_joints
-    j = int(np.flatnonzero(np.asarray(m.jnt_qposadr) == n_wrist - 1)[0])
-    return int(m.jnt_bodyid[j])
-
-
-def make_sampler(hand, cfg: PretrainConfig, batch_size: int | None = None) -> HandSampler:
-    """Build the on-device pair sampler of one hand.
-
-    The contact prior is read here: uniform weights while ``hands.contact_prior`` is None,
-    ``(c + alpha) / mean(c + alpha)`` once the graspdata stage has written it.
-    """
-    m = hand.mj_model
-    n_wrist = hand.nq - hand.n_joints
-    chain = chain_index(m.body_parentid, m.jnt_bodyid, m.jnt_qposadr, hand.keypoints.body,
-                        n_wrist, cfg.decoder.chain_depth)
-    k = int(np.shape(hand.keypoints.body)[0])
-    arrays = HandArrays(
-        model=hand.mjx_model,
-        keypoints=jax.tree_util.tree_map(jnp.asarray, hand.keypoints),
-        chain=jnp.asarray(chain), q_lower=jnp.asarray(hand.q_lower),
-        q_upper=jnp.asarray(hand.q_upper),
-        weights=jnp.asarray(contact_weights(hands.contact_prior(hand), k, cfg.alpha)))
-    sample = functools.partial(_sample_pairs, hand=hand, batch_size=batch_size or cfg.batch_size,
-                               pair_max_angle=cfg.pair_max_angle)
-    return HandSampler(name=hand.name, arrays=arrays, sample=sample)
-
-
-@functools.partial(jax.jit, static_argnames=("hand", "batch_size", "pair_max_angle"))
-def _sample_pairs(key: jax.Array, arr: HandArrays, *, hand, batch_size: int,
-                  pair_max_angle: float = 0.0) -> PairBatch:
-    """B pairs (q1, q2) ~ sample_q of ``hand`` -> PairBatch. Module-level jit, so every
-    make_sampler of the same (hand, B) reuses one compiled program."""
-    palm = _palm_body(hand)
-    n_wrist = hand.nq - hand.n_joints
-
-    def one(q):
-        xpos, xmat = kinematics.fk(arr.model, q)
-        p = xpos[arr.keypoints.body] + jnp.einsum("kij,kj->ki", xmat[arr.keypoints.body],
-                                                  arr.keypoints.local)
-        code = chain_code(q, arr.chain, arr.q_lower, arr.q_upper)
-        return p, code, PalmFrame(rot=xmat[palm], pos=xpos[palm])
-
-    q = kinematics.sample_q(key, hand, (2, batch_size))                     # [2, B, Q]
-    if pair_max_angle > 0:
-        # The wrist hinges are intrinsic XYZ Euler angles (hands.py): turn q1's orientation by a
-        # random rotation of angle <= pair_max_angle and write it back as q2's wrist angles.
-        k_axis, k_angle = jax.random.split(jax.random.fold_in(key, 1))
-        axis = jax.random.normal(k_axis, (batch_size, 3))
-        axis = axis / jnp.linalg.norm(axis, axis=-1, keepdims=True)
-        angle = jax.random.uniform(k_angle, (batch_size, 1), maxval=pair_max_angle)
-        r1 = Rotation.from_euler("XYZ", q[0, :, n_wrist - 3:n_wrist])
-        r2 = Rotation.from_rotvec(axis * angle) * r1
-        q = q.at[1, :, n_wrist - 3:n_wrist].set(r2.as_euler("XYZ"))
-    p, code, frame = jax.vmap(jax.vmap(one))(q)
-    return PairBatch(p1=p[0], p2=p[1], code1=code[0], code2=code[1],
-                     palm1=jax.tree_util.tree_map(lambda x: x[0], frame),
-                     palm2=jax.tree_util.tree_map(lambda x: x[1], frame),
-                     weights=arr.weights)
 
 
 # ------------------------------------------------------------------------------------ model
@@ -430,7 +316,7 @@ def load_checkpoint(workdir: str | os.PathLike, step: int | None = None) -> tupl
     workdir = Path(workdir)
     if not (workdir / "config.json").is_file():
         raise FileNotFoundError(f"{workdir / 'config.json'} not found; is {workdir} a pretrain "
-                                "workdir (python -m mango_jax.pretrain train --workdir ...)?")
+                                "workdir (python -m mango_jax pretrain train --workdir ...)?")
     cfg = config_from_dict(json.loads((workdir / "config.json").read_text()))
     mngr = checkpoint_manager(workdir, cfg.keep_checkpoints)
     step = mngr.latest_step() if step is None else step
@@ -458,7 +344,7 @@ def load_release(path: str | os.PathLike) -> tuple[PretrainConfig, dict]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"release checkpoint {path} not found; run `make pretrain` or "
-                                "python -m mango_jax.pretrain export")
+                                "python -m mango_jax pretrain export")
     blob = flax.serialization.msgpack_restore(path.read_bytes())
     cfg = config_from_dict(json.loads(blob["config"]))
     return cfg, jax.tree_util.tree_map(jnp.asarray, blob["params"])
@@ -535,7 +421,7 @@ def format_table(results: dict[str, dict[str, dict]]) -> str:
 def write_eval_record(results: dict[str, dict[str, dict]], path, command: str, device: str,
                       note: str = "") -> Path:
     """The evaluate() table of several runs as a results record (see mango_jax.eval.records)."""
-    from .eval import records
+    from mango_jax.eval import records
     rows = [[run, hand, round(m["top1"], 3), round(m["mean_rank"], 2), round(m["recon_mm"], 2),
              f"{m.get('grad_ratio', float('nan')):.3g}"]
             for run, per_hand in results.items() for hand, m in per_hand.items()]
@@ -543,76 +429,3 @@ def write_eval_record(results: dict[str, dict[str, dict]], path, command: str, d
                                 columns=["encoder run", "hand", "top-1 match", "mean rank (of K)",
                                          "recon error (mm)", "grad-norm ratio L_morph / L_kin"],
                                 rows=rows, numbers=results)
-
-
-# ------------------------------------------------------------------------------------ CLI
-
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    command = "python -m mango_jax pretrain " + " ".join(argv)
-    cmd = argv.pop(0) if argv and argv[0] in ("train", "evaluate", "export") else "train"
-    p = argparse.ArgumentParser(
-        prog=f"python -m mango_jax.pretrain {cmd}",
-        description="Pretrain / evaluate / export the morpho-kinematic robot encoder. "
-                    "Config overrides: --config.KEY=VALUE (e.g. --config.steps=1000, "
-                    "--config.no_kin=true, --config.encoder.k=16).")
-    p.add_argument("--workdir", action="append", default=None,
-                   help="run directory (checkpoints, config.json); evaluate accepts several")
-    p.add_argument("--out", default=None, help="export: output file; evaluate: JSON file")
-    p.add_argument("--pairs", type=int, default=None, help="evaluate: pairs per hand")
-    p.add_argument("--pair-max-angle", type=float, default=0.0,
-                   help="evaluate: 0 = independent configuration pairs (default protocol); "
-                        "> 0 = q2's wrist within this angle (rad) of q1's")
-    p.add_argument("--record", default=None, help="evaluate: also write a results record here")
-    p.add_argument("--release", action="append", default=None,
-                   help="evaluate: a release file (robot_encoder.msgpack) instead of a workdir")
-    p.add_argument("--no-progress", action="store_true")
-    args, rest = p.parse_known_args(argv)
-    try:
-        overrides = _config.parse_cli_overrides(rest)
-    except ValueError as e:
-        p.error(str(e))
-    workdirs = args.workdir or ["runs/pretrain"]
-    try:
-        if cmd == "train":
-            if len(workdirs) != 1:
-                p.error("train takes one --workdir")
-            cfg = apply_overrides(PretrainConfig(), overrides)
-            print(json.dumps(config_to_dict(cfg)), flush=True)
-            summary = train(cfg, workdirs[0], progress=not args.no_progress)
-            print(json.dumps(summary), flush=True)
-        elif cmd == "evaluate":
-            results = {}
-            runs = [("release", r) for r in args.release or []] + \
-                [("workdir", w) for w in (args.workdir or ([] if args.release else workdirs))]
-            for kind, src in runs:
-                if kind == "release":
-                    cfg, params = load_release(src)
-                    step = "release"
-                else:
-                    cfg, params, step = load_checkpoint(src)
-                cfg = apply_overrides(cfg, overrides)
-                res = evaluate(params, cfg, n_pairs=args.pairs, pair_max_angle=args.pair_max_angle)
-                name = f"{Path(src).name} (step {step}{', no_kin' if cfg.no_kin else ''})"
-                results[name] = res
-                tag = "" if args.pair_max_angle == 0 else f"_pair{args.pair_max_angle:g}"
-                if kind == "workdir":
-                    atomic_write(Path(src) / f"eval{tag}.json", json.dumps(res, indent=1) + "\n")
-            print(format_table(results), flush=True)
-            if args.out:
-                atomic_write(Path(args.out), json.dumps(results, indent=1) + "\n")
-            if args.record:
-                write_eval_record(results, args.record, command,
-                                  jax.devices()[0].device_kind)
-        else:
-            if not args.out:
-                p.error("export needs --out FILE")
-            print(export_release(workdirs[0], args.out))
-    except (ValueError, FileNotFoundError, hands.HandError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

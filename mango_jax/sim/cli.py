@@ -1,4 +1,4 @@
-"""CLI of the simulation test: ``python -m mango_jax.sim --hand H --object O --grasps G.npz``."""
+"""CLI of the simulation test: ``python -m mango_jax sim --hand H --object O --grasps G.npz``."""
 from __future__ import annotations
 
 import argparse
@@ -9,21 +9,26 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import hands as hands_lib
+from mango_jax import assets
+from mango_jax import hands as hands_lib
+from mango_jax.assets.fileio import atomic_write
+from mango_jax.sim.judge import evaluate, rollout_trajectory
+from mango_jax.sim.render import render_strip
+from mango_jax.sim.scene import make_scene
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ..sim import evaluate, make_scene, render_strip, rollout_trajectory
-    p = argparse.ArgumentParser(prog="python -m mango_jax.sim",
+    p = argparse.ArgumentParser(prog="python -m mango_jax sim",
                                 description="Run the grasp simulation test on a file of grasps.")
-    p.add_argument("--hand", required=True, help="converted hand name (hands_mjcf/<hand>)")
+    p.add_argument("--hand", required=True, help="converted hand: a name in the hands root or a folder")
     p.add_argument("--object", required=True, help="object: dataset+name or a mesh path")
     p.add_argument("--grasps", required=True, help=".npz with q [B, Q]")
     p.add_argument("--backend", default="auto", choices=["auto", "mjx", "c"])
     p.add_argument("--render", type=int, default=None, metavar="I",
                    help="render grasp I's rollout as an image strip")
-    p.add_argument("--out", default="sim_rollout.png", help="image path for --render")
-    p.add_argument("--json", default=None, help="write per-grasp results here")
+    p.add_argument("--out", default=str(assets.DEFAULT_OUT),
+                   help="output root: --render writes OUT/sim/<hand>_<object>_grasp<I>.png")
+    p.add_argument("--json", default=None, help="write per-grasp results to this file")
     args = p.parse_args(argv)
     try:
         with np.load(args.grasps) as z:
@@ -47,13 +52,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"success rate {s['success_rate']:.3f} ({int(r.success.sum())}/{len(q)}), "
           f"diverged {s['diverged']}, mean penetration {s['mean_penetration_mm']:.2f} mm")
     if args.json:
-        Path(args.json).write_text(json.dumps({k: np.asarray(getattr(r, k)).tolist() for k in
-                                               ("success", "displacement", "contact_count",
-                                                "penetration", "diverged")}))
+        atomic_write(Path(args.json), json.dumps({k: np.asarray(getattr(r, k)).tolist() for k in
+                                                  ("success", "displacement", "contact_count",
+                                                   "penetration", "diverged")}))
     if args.render is not None:
         vscene = make_scene(args.hand, args.object, visual=_has_visual_assets(scene.hand))
-        used = render_strip(vscene, rollout_trajectory(vscene, q[args.render]), args.out)
-        print(f"wrote {args.out} (grasp {args.render}, renderer {used})")
+        path = Path(args.out) / "sim" / f"{scene.hand.name}_{scene.obj_name}_grasp{args.render}.png"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        used = render_strip(vscene, rollout_trajectory(vscene, q[args.render]), path)
+        print(f"wrote {path} (grasp {args.render}, renderer {used})")
     return 0
 
 

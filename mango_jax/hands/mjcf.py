@@ -1,6 +1,6 @@
-"""Hands: URDF -> MJCF conversion, keypoints, and loading converted hands.
+"""URDF -> MJCF conversion of a hand and its keypoints (host side, run once per hand).
 
-A converted hand lives in ``hands_mjcf/<hand>/``:
+A converted hand is a folder ``<hands root>/<hand>/`` (the committed ones: ``hands_mjcf/``):
 
 * ``hand.xml``   MJCF built with ``mujoco.MjSpec``. The URDF root link is mounted on six virtual
   joints (slides x, y, z, then hinges about x, y, z, i.e. intrinsic XYZ Euler angles), so a grasp
@@ -14,17 +14,15 @@ A converted hand lives in ``hands_mjcf/<hand>/``:
   canonical pose): body index, body-frame position and normal.
 
 Mimic joints are kept as joints tied to their leader by an equality constraint; they occupy a
-qpos slot, and :func:`sample_q` sets them from their leader.
+qpos slot, and :func:`mango_jax.hands.kinematics.sample_q` sets them from their leader.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import functools
+import io
 import json
 import logging
 import os
-import sys
 from pathlib import Path
 
 import mujoco
@@ -32,14 +30,13 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from . import assets, collision, kinematics
-from .fileio import atomic_write
-from .urdf import MOVING, HandError, Tree, link_surface, read_urdf
+from mango_jax import assets
+from mango_jax.assets.fileio import atomic_write
+from mango_jax.hands import collision
+from mango_jax.hands.urdf import MOVING, HandError, Tree, link_surface, read_urdf
 
 log = logging.getLogger(__name__)
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-HANDS_DIR = REPO_ROOT / "hands_mjcf"
 FORMAT_VERSION = 1
 WRIST_JOINTS = ("wrist_tx", "wrist_ty", "wrist_tz", "wrist_rx", "wrist_ry", "wrist_rz")
 VISUAL_GROUP, COLLISION_GROUP = 2, 3
@@ -383,85 +380,12 @@ def convert(urdf_path: str | os.PathLike, out_dir: str | os.PathLike,
     meta["body_graph"] = body_graph(parent).tolist()
     meta["n_keypoints"] = cfg.n_keypoints
     meta["keypoint_bodies"] = [model.body(b).name for b in keypoint_bodies(parent)]
-    import io
     buf = io.BytesIO()
     np.savez(buf, **kp)
     atomic_write(out_dir / "keypoints.npz", buf.getvalue())
     atomic_write(out_dir / "hand.json", (json.dumps(meta, indent=1) + "\n").encode())
     atomic_write(out_dir / "hand.xml", xml.encode())
     return out_dir
-
-
-# ----------------------------------------------------------------------------- loading
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Hand:
-    """A converted hand, host side. Arrays used under jit are ``mjx_model`` and ``keypoints``.
-
-    Attributes:
-      nq: Q = 6 + number of hand joints; q is the model's qpos.
-      q_lower, q_upper: [Q] float32 sampling bounds (wrist translation +-bound, rotations +-pi).
-      joint_names: [Q] wrist joints then hand joints, in qpos order.
-      keypoints: kinematics.Keypoints with K entries.
-      body_graph: [nbody, nbody] int32 graph distance between bodies of the kinematic tree.
-    """
-    name: str
-    path: Path
-    meta: dict
-    mj_model: mujoco.MjModel
-    joint_names: tuple[str, ...]
-    q_lower: np.ndarray
-    q_upper: np.ndarray
-    keypoints: kinematics.Keypoints
-    body_graph: np.ndarray
-    mimic: tuple[tuple[int, int, float, float], ...]   # (qpos index, leader qpos index, mult, off)
-
-    @property
-    def nq(self) -> int:
-        return len(self.joint_names)
-
-    @property
-    def n_joints(self) -> int:
-        return self.nq - 6
-
-    @functools.cached_property
-    def mjx_model(self):
-        from mujoco import mjx
-        return mjx.put_model(self.mj_model)
-
-    @property
-    def xml_path(self) -> Path:
-        return self.path / "hand.xml"
-
-    def spec(self, visual: bool = False) -> mujoco.MjSpec:
-        """The hand's MjSpec; with ``visual=True`` the visual meshes are kept (needs assets)."""
-        return load_spec(self.path, visual=visual)
-
-
-def list_hands(root: Path = HANDS_DIR) -> list[str]:
-    """Names of converted hands in ``hands_mjcf/``."""
-    return sorted(p.name for p in root.iterdir() if (p / "hand.xml").is_file()) if root.is_dir() else []
-
-
-def _urdf_dir(path: Path, meta: dict) -> Path:
-    """Folder of the hand's URDF: via the asset root if it has the hand, else the stored path."""
-    try:
-        return assets.hand_urdf(path.name).parent
-    except (assets.AssetError, FileNotFoundError):
-        urdf = Path(meta["urdf"])
-        return (urdf if urdf.is_absolute() else assets.asset_root() / urdf).parent
-
-
-def load_spec(path: Path, visual: bool = False) -> mujoco.MjSpec:
-    meta = json.loads((path / "hand.json").read_text())
-    spec = mujoco.MjSpec.from_file(str(path / "hand.xml")) if visual else None
-    if visual:
-        spec.meshdir = str(_urdf_dir(path, meta))
-        return spec
-    # Without visuals: drop mesh geoms and assets so no mesh file is read (FK, MJX, simulation).
-    text = (path / "hand.xml").read_text()
-    spec = mujoco.MjSpec.from_string(_strip_visual_xml(text))
-    return spec
 
 
 def _set_meshdir(text: str, meshdir: str) -> str:
@@ -471,75 +395,9 @@ def _set_meshdir(text: str, meshdir: str) -> str:
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def _strip_visual_xml(text: str) -> str:
-    import xml.etree.ElementTree as ET
-    root = ET.fromstring(text)
-    for parent in root.iter():
-        for child in list(parent):
-            if child.tag == "geom" and child.get("group") == str(VISUAL_GROUP):
-                parent.remove(child)
-            elif parent.tag == "asset" and child.tag == "mesh":
-                parent.remove(child)
-    comp = root.find("compiler")
-    if comp is not None and "meshdir" in comp.attrib:
-        del comp.attrib["meshdir"]
-    return ET.tostring(root, encoding="unicode")
-
-
-@functools.lru_cache(maxsize=None)
-def load_hand(name: str, root: Path = HANDS_DIR) -> Hand:
-    """Load a converted hand by name (``hands_mjcf/<name>``) or by folder path."""
-    path = Path(name) if os.sep in name else Path(root) / name
-    if not (path / "hand.xml").is_file():
-        raise HandError(f"unknown hand {name!r}: {path / 'hand.xml'} does not exist; known hands: "
-                        f"{list_hands(Path(root))}; convert a URDF with "
-                        "`python -m mango_jax.hands convert URDF`")
-    meta = json.loads((path / "hand.json").read_text())
-    if meta.get("format_version") != FORMAT_VERSION:
-        raise HandError(f"{path} was written by another converter version; run `make hands`")
-    model = load_spec(path).compile()
-    kp = np.load(path / "keypoints.npz")
-    names = tuple(meta["wrist_joints"] + meta["joints"])
-    b = meta["wrist_translation_bound"]
-    lower = np.array([-b] * 3 + [-np.pi] * 3 + meta["joint_lower"], np.float32)
-    upper = np.array([b] * 3 + [np.pi] * 3 + meta["joint_upper"], np.float32)
-    mimic = tuple((names.index(j), names.index(m[0]), m[1], m[2]) for j, m in meta["mimic"].items())
-    return Hand(name=path.name, path=path, meta=meta, mj_model=model, joint_names=names,
-                q_lower=lower, q_upper=upper,
-                keypoints=kinematics.Keypoints(local=kp["local"], normal=kp["normal"],
-                                               body=kp["body"]),
-                body_graph=np.asarray(meta["body_graph"], np.int32), mimic=mimic)
-
-
-def contact_prior(hand: Hand) -> np.ndarray | None:
-    """Per-keypoint contact prior c [K] in [0, 1] (graspdata stage), or None if not made yet."""
-    p = hand.path / "contact_prior.npy"
-    return np.load(p).astype(np.float32) if p.is_file() else None
-
-
-def check_q(hand: Hand, q, name: str = "q") -> np.ndarray:
-    """Validate a host-side q [..., Q]: shape, finiteness, joint limits. Returns float32 array."""
-    q = np.asarray(q, np.float32)
-    if q.shape[-1:] != (hand.nq,):
-        raise ValueError(f"{name} for hand {hand.name!r} must have shape [..., {hand.nq}] "
-                         f"(6 wrist + {hand.n_joints} joints), got {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ValueError(f"{name} contains NaN or inf at indices {np.argwhere(~np.isfinite(q))[:5].tolist()}")
-    j = q[..., 6:]
-    lo, hi = hand.q_lower[6:] - 1e-4, hand.q_upper[6:] + 1e-4
-    bad = (j < lo) | (j > hi)
-    if np.any(bad):
-        k = int(np.argwhere(bad)[0][-1])
-        raise ValueError(f"{name}: joint {hand.joint_names[6 + k]!r} = {j.reshape(-1, j.shape[-1])[0, k]:.4f}"
-                         f" outside its limits [{hand.q_lower[6 + k]:.4f}, {hand.q_upper[6 + k]:.4f}]; "
-                         "clip q into the limits")
-    return q
-
-
-# ----------------------------------------------------------------------------- CLI
-
-def convert_all(out_root: Path = HANDS_DIR, names: list[str] | None = None,
+def convert_all(out_root: str | os.PathLike, names: list[str] | None = None,
                 cfg: ConvertConfig = ConvertConfig()) -> list[Path]:
+    """Convert ``names`` (default: every hand under the asset root) into ``out_root/<hand>/``."""
     names = names or assets.list_hands()
     done = []
     for n in names:
@@ -547,30 +405,3 @@ def convert_all(out_root: Path = HANDS_DIR, names: list[str] | None = None,
         print(f"converted {n} -> {out}", flush=True)
         done.append(out)
     return done
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m mango_jax.hands",
-                                description="Convert hand URDFs into hands_mjcf/<hand>/")
-    sub = p.add_subparsers(dest="cmd", required=True)
-    a = sub.add_parser("convert", help="convert one URDF (path) into OUT (default hands_mjcf/<stem>)")
-    a.add_argument("urdf")
-    a.add_argument("--out", default=None)
-    b = sub.add_parser("all", help="convert every hand under the asset root into hands_mjcf/")
-    b.add_argument("--out", default=str(HANDS_DIR))
-    args = p.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    try:
-        if args.cmd == "convert":
-            out = Path(args.out) if args.out else HANDS_DIR / Path(args.urdf).stem
-            print(convert(args.urdf, out))
-        else:
-            convert_all(Path(args.out))
-    except (HandError, assets.AssetError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -47,10 +47,10 @@ from mujoco import mjx
 from mujoco.mjx._src import mesh as mjx_mesh
 from mujoco.mjx._src.types import ConvexMesh
 
-from .. import objects as objects_lib
-from .. import sim
-
-from .padding import DEFAULT_PAD, MAX_FACE_VERTICES, PARK_DISTANCE, HullPad  # noqa: F401
+from mango_jax import objects as objects_lib
+from mango_jax.sim.config import OBJECT_BODY, PUSH_DIRS, SimConfig
+from mango_jax.sim.padding import DEFAULT_PAD, MAX_FACE_VERTICES, PARK_DISTANCE, HullPad  # noqa: F401
+from mango_jax.sim.scene import scene_model
 
 assert MAX_FACE_VERTICES == mjx_mesh._MAX_HULL_FACE_VERTICES, "MJX changed its polygon bound"
 
@@ -84,7 +84,7 @@ def pad_convex(c: ConvexMesh, pad: HullPad, name: str = "hull") -> ConvexMesh:
 def _put_padded(m: mujoco.MjModel, pad: HullPad, name: str):
     """mjx.put_model of a padded scene model, its hull slots' convex data padded to ``pad``."""
     mx = mjx.put_model(m)
-    ob = m.body(sim.OBJECT_BODY).id
+    ob = m.body(OBJECT_BODY).id
     slots = np.flatnonzero(m.geom_bodyid == ob)
     slots = slots[m.geom_type[slots] == mujoco.mjtGeom.mjGEOM_MESH]
     slots = slots[(m.geom_contype[slots] | m.geom_conaffinity[slots]) > 0]
@@ -148,17 +148,17 @@ DATA_FIELDS = ("timestep", "impratio", "joint_kp", "joint_armature", "joint_forc
                "success_dist", "outer_frac", "inner_frac", "n_surface_points")
 
 
-def compile_config(cfg: sim.SimConfig) -> sim.SimConfig:
+def compile_config(cfg: SimConfig) -> SimConfig:
     """The config the rollout is compiled for: ``cfg`` with every DATA_FIELDS entry at its
     default (those values come from the model's arrays at run time)."""
-    nominal = sim.SimConfig()
+    nominal = SimConfig()
     return dataclasses.replace(cfg, **{f: getattr(nominal, f) for f in DATA_FIELDS})
 
 
 _TEMPLATES: dict = {}
 
 
-def template(hand, cfg: sim.SimConfig, pad: HullPad = DEFAULT_PAD, hand_collision: str = "primitives"):
+def template(hand, cfg: SimConfig, pad: HullPad = DEFAULT_PAD, hand_collision: str = "primitives"):
     """(template mjx.Model, its treedef, its leaves' shapes) of a hand: the padded scene with
     every slot the placeholder. Built once per hand, compile config (``compile_config``),
     padded shape and hand collision."""
@@ -167,7 +167,7 @@ def template(hand, cfg: sim.SimConfig, pad: HullPad = DEFAULT_PAD, hand_collisio
     if key not in _TEMPLATES:
         mp = objects_lib.MassProperties(volume=1e-4, mass=0.05, com=np.full(3, 1e-3),
                                         inertia=np.eye(3) * 1e-5)
-        m = sim.scene_model(hand, mp, [], cfg, n_slots=pad.n_hulls, hand_collision=hand_collision)
+        m = scene_model(hand, mp, [], cfg, n_slots=pad.n_hulls, hand_collision=hand_collision)
         mx = _put_padded(m, pad, f"{hand.name} template")
         leaves, treedef = jax.tree_util.tree_flatten(mx)
         _TEMPLATES[key] = (mx, treedef, [(x.shape, x.dtype) for x in leaves])
@@ -182,7 +182,7 @@ def object_model(scene):
     pad = scene.pad
     pad.check(scene.n_hulls, scene.obj_name)
     hc = getattr(scene, "hand_collision", "primitives")
-    m = sim.scene_model(scene.hand, scene.mass_props, scene.hulls, scene.cfg, n_slots=pad.n_hulls,
+    m = scene_model(scene.hand, scene.mass_props, scene.hulls, scene.cfg, n_slots=pad.n_hulls,
                         hand_collision=hc)
     mx = _put_padded(m, pad, scene.obj_name)
     t_mx, t_def, t_shapes = template(scene.hand, scene.cfg, pad, hc)
@@ -200,7 +200,7 @@ def object_model(scene):
 # ----------------------------------------------------------------------------- rollout
 
 @functools.partial(jax.jit, static_argnames=("cfg", "ob", "act_qadr"))
-def rollout(mx, force, n_steps, qpos0, ctrl, qpen, *, cfg: sim.SimConfig, ob: int, act_qadr: tuple):
+def rollout(mx, force, n_steps, qpos0, ctrl, qpen, *, cfg: SimConfig, ob: int, act_qadr: tuple):
     """mx: padded scene model; force [6, 3] push forces (N); n_steps []: integrator steps per
     phase (data, so a config of another timestep shares the compilation); qpos0 [B, nq],
     ctrl [B, nu], qpen [B, nq] (pose for penetration) -> dict com [B, 7, 3], bad [B], ncon [B],
@@ -230,7 +230,7 @@ def rollout(mx, force, n_steps, qpos0, ctrl, qpen, *, cfg: sim.SimConfig, ob: in
                 d, bad = c
                 if cfg.ramp_time > 0:
                     ramp = jnp.minimum(1.0, (i + 1).astype(mx.opt.timestep.dtype) * mx.opt.timestep
-                                       / cfg.ramp_time)     # sim._ramp at the model's timestep
+                                       / cfg.ramp_time)     # controller.ramp at the model's timestep
                     a = jnp.where(is_close, ramp, 1.0)
                     d = d.replace(ctrl=u0 + a * (u - u0))
                 d = mjx.step(mx, d)
@@ -256,13 +256,13 @@ def compile_count() -> int:
 
 def run(scene, qpos0, ctrl, qpen) -> dict:
     """The MJX path of ``sim.evaluate``: chunks of ``cfg.chunk`` grasps (the last one padded so
-    one compilation serves every chunk) -> dict of host arrays, as ``sim._run_c``."""
+    one compilation serves every chunk) -> dict of host arrays, as ``c_batch.run``."""
     cfg, mx = scene.cfg, scene.mjx_model
     if cfg.close_steps != cfg.push_steps:
         raise ValueError("the MJX path needs close_time == push_time (one loop length)")
     B, chunk = len(qpos0), min(cfg.chunk, len(qpos0))
     dt = mx.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
-    force = jnp.asarray(sim.PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, dt)
+    force = jnp.asarray(PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, dt)
     n_steps = jnp.asarray(cfg.close_steps, jnp.int32)
     static = dict(cfg=compile_config(cfg), ob=scene.obj_body,
                   act_qadr=tuple(int(i) for i in scene.act_qadr))

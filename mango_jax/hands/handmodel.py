@@ -1,10 +1,11 @@
 """HandModel: the device-side arrays of one hand, a pytree passed into jitted functions.
 
-Built once per hand from a converted :class:`mango_jax.hands.Hand`. The field model's data, the
-realisation optimiser and its initialisation all take it as an argument, so one compilation serves
-every object; only the static fields (name, mimic map) and the MJX model's shapes differ between
-hands. The palm frame and the canonical open pose come from :func:`mango_jax.synth.hand_geometry`
-and :func:`mango_jax.synth.reference_poses` (one definition each).
+Built once per hand (host side, :func:`hand_model`) from a converted :class:`mango_jax.hands.Hand`.
+The field model's data, the realisation optimiser and its initialisation all take it as an
+argument, so one compilation serves every object; only the static fields (name, mimic map) and
+the MJX model's shapes differ between hands. The palm frame and the canonical open pose come from
+:func:`mango_jax.optim.synth.hand_geometry` and :func:`mango_jax.optim.synth.reference_poses`
+(one definition each).
 """
 from __future__ import annotations
 
@@ -15,10 +16,11 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from . import hands, kinematics
-from .fields import PrimitiveSet
-from .robot_encoder import contact_weights
-from .rotations import axis_angle, euler_xyz, rotation_between, skew
+from mango_jax.fields import PrimitiveSet
+from mango_jax.hands import kinematics
+from mango_jax.hands import load as hands
+from mango_jax.nets.robot_encoder import contact_weights
+from mango_jax.rotations import axis_angle, euler_xyz, rotation_between, skew
 
 
 @struct.dataclass
@@ -59,7 +61,7 @@ def hand_model(hand: hands.Hand | str, alpha: float = 0.1, uniform_weights: bool
     Contact weights follow the paper's w_i^e = (c_i + alpha) / mean(c + alpha) from the hand's
     contact prior; ``uniform_weights`` (or a hand without a prior, e.g. an unseen one) gives ones.
     """
-    from .synth import hand_geometry, reference_poses
+    from mango_jax.optim.synth import hand_geometry, reference_poses
 
     if isinstance(hand, str):
         hand = hands.load_hand(hand)

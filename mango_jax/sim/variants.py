@@ -26,13 +26,13 @@ impratio_1         data     ``impratio`` 3 -> 1 (MuJoCo's default)
 the nominal scene's compilation (``mjx_batch.DATA_FIELDS``); "shape" variants change the geoms
 (types, counts, mesh data) and get their own padded shape and compilation per hand.
 
-This module imports no simulation code (``sim`` imports it).
+This module imports no simulation code (``sim.robust`` imports it).
 """
 from __future__ import annotations
 
 import dataclasses
 
-from .. import objects as objects_lib
+from mango_jax import objects as objects_lib
 
 # The finer object decomposition: twice the hull bound at a lower CoACD concavity threshold,
 # the same 32-vertex bound per hull (so one hull's padded MJX shape is unchanged).

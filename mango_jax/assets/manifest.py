@@ -1,14 +1,9 @@
-"""Asset resolution: where hand URDFs and object meshes live.
+"""``make assets`` (host side): download, verify and convert the manifest's files.
 
-The asset root is, in order: ``$MANGO_ASSETS``, ``./assets`` (what ``make assets`` writes),
-``../shared/assets``. Layout under the root::
-
-    hands/<hand>/<hand>.urdf (+ meshes)
-    objects/<dataset>/<name>/<name>.ply
-    splits/benchmark.json
-
-The project carries its own copies of ``manifest.json`` and ``splits/benchmark.json``
-(``mango_jax/data``), so splits resolve even before any mesh is downloaded.
+Downloads every manifest file from its pinned upstream commit, checks the upstream sha256 and
+applies the recorded conversion with the project's own code. Decimation output depends on the
+trimesh / fast-simplification versions, so a converted mesh is checked by its recorded face
+bound and validity, and whether it is byte-identical to the shared copy is only reported.
 """
 from __future__ import annotations
 
@@ -18,104 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mango_jax.fileio import atomic_write
-
-PACKAGE_DATA = Path(__file__).resolve().parent / "data"
-MANIFEST_PATH = PACKAGE_DATA / "manifest.json"
-SPLITS_PATH = PACKAGE_DATA / "splits" / "benchmark.json"
-
-_FIX = "run `make assets` (downloads and converts them into ./assets) or set $MANGO_ASSETS"
-
-
-class AssetError(FileNotFoundError):
-    """A required asset is missing or corrupt; the message names the file and the fix."""
-
-
-def candidate_roots() -> list[Path]:
-    """Asset roots in resolution order (existing or not)."""
-    roots = []
-    if os.environ.get("MANGO_ASSETS"):
-        roots.append(Path(os.environ["MANGO_ASSETS"]).expanduser())
-    roots.append(Path.cwd() / "assets")
-    roots.append(Path.cwd().parent / "shared" / "assets")
-    # Also relative to the source tree, so that tests run from any working directory.
-    repo = Path(__file__).resolve().parent.parent
-    roots += [repo / "assets", repo.parent / "shared" / "assets"]
-    return roots
-
-
-def asset_root() -> Path:
-    """First existing asset root. Raises AssetError listing the places searched."""
-    env = os.environ.get("MANGO_ASSETS")
-    if env and not Path(env).expanduser().is_dir():
-        raise AssetError(f"$MANGO_ASSETS={env!r} is not a directory; fix the path or unset it")
-    for root in candidate_roots():
-        if (root / "hands").is_dir() or (root / "objects").is_dir():
-            return root
-    raise AssetError(
-        "no asset root found (searched: " + ", ".join(str(r) for r in candidate_roots()) + "); " + _FIX)
-
-
-def list_hands(root: Path | None = None) -> list[str]:
-    """Names of hands with a URDF under ``<root>/hands/<name>/<name>.urdf``, sorted."""
-    root = root or asset_root()
-    return sorted(p.name for p in (root / "hands").iterdir() if (p / f"{p.name}.urdf").is_file())
-
-
-def hand_urdf(name: str, root: Path | None = None) -> Path:
-    """Path of a hand's URDF. Raises AssetError (listing known hands) for an unknown name."""
-    root = root or asset_root()
-    path = root / "hands" / name / f"{name}.urdf"
-    if not path.is_file():
-        known = list_hands(root) if (root / "hands").is_dir() else []
-        raise AssetError(f"unknown hand {name!r}: {path} does not exist; known hands: {known}")
-    return path
-
-
-def load_splits() -> dict:
-    """The benchmark splits (``cmap.train``, ``cmap.test``, ``ycb_novel.test``, hand roles)."""
-    return json.loads(SPLITS_PATH.read_text())
-
-
-def split_objects(split: str) -> list[str]:
-    """Object names (``dataset+name``) of a split such as ``'cmap.train'``."""
-    splits = load_splits()
-    group, _, part = split.partition(".")
-    if group not in splits or not isinstance(splits[group], dict) or part not in splits[group]:
-        valid = [f"{g}.{p}" for g, v in splits.items() if isinstance(v, dict)
-                 for p, lst in v.items() if isinstance(lst, list)]
-        raise KeyError(f"unknown split {split!r}; valid splits: {valid}")
-    return list(splits[group][part])
-
-
-def all_objects() -> list[str]:
-    """Every object named by the benchmark splits, deduplicated, in split order."""
-    seen: dict[str, None] = {}
-    for split in ("cmap.train", "cmap.test", "ycb_novel.test"):
-        for name in split_objects(split):
-            seen.setdefault(name, None)
-    return list(seen)
-
-
-def object_path(name: str, root: Path | None = None) -> Path:
-    """Mesh path of a benchmark object ``dataset+name``. Raises AssetError naming the fix."""
-    dataset, sep, obj = name.partition("+")
-    if not sep or not dataset or not obj:
-        raise KeyError(f"object name {name!r} is not of the form 'dataset+name' (e.g. 'ycb+banana')")
-    root = root or asset_root()
-    path = root / "objects" / dataset / obj / f"{obj}.ply"
-    if not path.is_file():
-        if name not in all_objects():
-            raise KeyError(f"unknown object {name!r}; benchmark objects are listed in {SPLITS_PATH}")
-        raise AssetError(f"object mesh {path} is missing; {_FIX}")
-    return path
-
-
-# ----------------------------------------------------------------------------- make assets
-# Downloads every manifest file from its pinned upstream commit, checks the upstream sha256 and
-# applies the recorded conversion with the project's own code. Decimation output depends on the
-# trimesh / fast-simplification versions, so a converted mesh is checked by its recorded face
-# bound and validity, and whether it is byte-identical to the shared copy is only reported.
+from mango_jax.assets.fileio import atomic_write
+from mango_jax.assets.paths import MANIFEST_PATH, SPLITS_PATH
+from mango_jax.assets.resolve import AssetError
 
 UPSTREAM_BASE = "https://raw.githubusercontent.com"
 STATE_FILE = ".mango_assets.json"  # sha256 of each file this tool wrote (resume check)
@@ -276,32 +176,3 @@ def download(dest: str | os.PathLike = "assets", only: str | None = None,
         if not (dest / rel).is_file() or (dest / rel).read_bytes() != src.read_bytes():
             atomic_write(dest / rel, src.read_bytes())
     return records
-
-
-def main(argv: list[str] | None = None) -> int:
-    """CLI: ``python -m mango_jax.assets download [--dest DIR] [--only PATTERN] [--base-url URL]``."""
-    import argparse
-    import sys
-
-    p = argparse.ArgumentParser(prog="python -m mango_jax.assets")
-    sub = p.add_subparsers(dest="cmd", required=True)
-    d = sub.add_parser("download", help="download + convert the manifest's assets (resumable)")
-    d.add_argument("--dest", default="assets", help="output root (default ./assets)")
-    d.add_argument("--only", default=None, help="fnmatch pattern on paths, e.g. 'objects/ycb/*'")
-    d.add_argument("--base-url", default=None, help=f"mirror replacing {UPSTREAM_BASE}")
-    args = p.parse_args(argv)
-    try:
-        recs = download(args.dest, only=args.only, base_url=args.base_url)
-    except AssetError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    written = [r for r in recs if r["status"] == "written"]
-    differ = [r["path"] for r in written if not r.get("matches_shared", True)]
-    print(f"{len(recs)} files in {args.dest}: {len(written)} written, {len(recs) - len(written)} kept"
-          + (f"; {len(differ)} decimated meshes differ byte-wise from the shared copies "
-             "(library versions), face bounds checked" if differ else ""))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,12 +1,12 @@
 """The MJX simulation test's padded object shape (host side, no JAX): hull slots and the
-padded size of each hull's convex data (see :mod:`mango_jax.simtest.mjx_batch`)."""
+padded size of each hull's convex data (see :mod:`mango_jax.sim.mjx_batch`)."""
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
 
-from .. import objects as objects_lib
+from mango_jax import objects as objects_lib
 
 PARK_DISTANCE = 1.0e3           # m from the object body's origin, for unused hull slots
 PLACEHOLDER_SIZE = 0.01         # m, edge scale of the placeholder tetrahedron

@@ -41,8 +41,8 @@ import numpy as np
 from flax import struct
 from scipy.spatial import cKDTree
 
-from . import kinematics
-from .rotations import axis_angle, euler_xyz, rotation_between
+from mango_jax.hands import kinematics
+from mango_jax.rotations import axis_angle, euler_xyz, rotation_between
 
 # MuJoCo geom type ids of the primitives the hand converter fits.
 _SPHERE, _CAPSULE, _CYLINDER, _BOX = (int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE),

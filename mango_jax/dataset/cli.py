@@ -1,0 +1,121 @@
+"""CLI of the data stage: ``python -m mango_jax data {data,priors,baseline,report} ...``.
+
+* ``data``: the training grasp set (:mod:`.grasps`): synthesise, judge and keep, resumable;
+* ``priors``: contact priors of the seen hands from their grasps (:mod:`.priors`);
+* ``baseline``: the synthesiser on the test splits, cached per object (:mod:`.baseline`);
+* ``report``: the markdown report from the grasp set and the baseline cache (:mod:`.report`).
+
+Every output lies under ``--out`` (default ``runs/graspdata``) unless a flag names its own folder
+(``make data`` and ``make baseline`` name the committed ones). Hyperparameters are config
+overrides ``--config.KEY=VALUE`` of DataConfig / PriorConfig / BaselineConfig, checked before
+anything is written. Overriding ``synth.n_iter`` without ``synth.decay_every`` sets the latter to
+``n_iter // 100``, so the final annealing temperature does not depend on n_iter.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from mango_jax import config as config_lib
+from mango_jax.dataset.baseline import BaselineConfig, run_baseline
+from mango_jax.dataset.grasps import (DEFAULT_ROOT, GRASPS_DIR, TEST_SPLITS, TRAIN_SPLIT, DataConfig,
+                                      make_data)
+from mango_jax.dataset.priors import PriorConfig, make_priors
+from mango_jax.dataset.report import write_report
+
+CONFIGS = {"data": DataConfig, "priors": PriorConfig, "baseline": BaselineConfig}
+
+
+def _config(cls, overrides: dict[str, str]):
+    """``cls()`` with the overrides; a synth.n_iter override carries synth.decay_every along."""
+    cfg = config_lib.apply_overrides(cls(), overrides)
+    if "synth.n_iter" in overrides and "synth.decay_every" not in overrides:
+        cfg = dataclasses.replace(cfg, synth=dataclasses.replace(
+            cfg.synth, decay_every=max(1, cfg.synth.n_iter // 100)))
+    return cfg
+
+
+def _run_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--phase", default="all", choices=["all", "synth", "judge"],
+                   help="synth: candidates only; judge: simulate and finalise existing candidates")
+    p.add_argument("--backend", default="auto", choices=["auto", "mjx", "c"])
+    p.add_argument("--nthread", type=int, default=None, help="MuJoCo C threads (default: all cores)")
+    p.add_argument("--max-minutes", type=float, default=None,
+                   help="start no new accelerator call after this long (the next run resumes)")
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m mango_jax data", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    root = dict(default=str(DEFAULT_ROOT), help=f"output root (default {DEFAULT_ROOT})")
+    grasps_in = dict(default=str(GRASPS_DIR), help="grasp set read (default: the committed one)")
+    d = sub.add_parser("data", help="synthesise and judge the training grasp set (resumable)")
+    d.add_argument("--hands", nargs="*", default=None, help="default: the seen hands")
+    d.add_argument("--objects", nargs="*", default=None, help=f"default: all of {TRAIN_SPLIT}")
+    d.add_argument("--out", **root)
+    d.add_argument("--grasps", default=None, help="grasp set written (default OUT/grasps)")
+    d.add_argument("--candidates", default=None,
+                   help="candidate files, the resume state (default OUT/candidates)")
+    _run_flags(d)
+    pr = sub.add_parser("priors", help="contact priors of the seen hands from their grasps")
+    pr.add_argument("--hands", nargs="*", default=None)
+    pr.add_argument("--out", **root)
+    pr.add_argument("--grasps", **grasps_in)
+    pr.add_argument("--priors", default=None,
+                    help="writes PRIORS/<hand>/contact_prior.npy (default OUT/priors; the hands "
+                         "folder to use them)")
+    pr.add_argument("--figures", default=None, help="pictures of the priors (default OUT/figures)")
+    b = sub.add_parser("baseline", help="the synthesiser on the test splits (resumable)")
+    b.add_argument("--hands", nargs="*", default=None)
+    b.add_argument("--splits", nargs="*", default=list(TEST_SPLITS))
+    b.add_argument("--objects-limit", type=int, default=None, help="first N objects per split")
+    b.add_argument("--objects-per-call", type=int, default=DataConfig.objects_per_call)
+    b.add_argument("--out", **root)
+    b.add_argument("--candidates", default=None,
+                   help="candidate files (default OUT/candidates/baseline)")
+    b.add_argument("--cache", default=None, help="per-object summaries (default OUT/baseline)")
+    _run_flags(b)
+    r = sub.add_parser("report", help="write the report from the grasp set and the baseline cache")
+    r.add_argument("--out", **root)
+    r.add_argument("--grasps", **grasps_in)
+    r.add_argument("--cache", default=None, help="baseline summaries read (default OUT/baseline)")
+    r.add_argument("--report", default=None, help="markdown file written (default OUT/graspdata.md)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = parser()
+    a, rest = p.parse_known_args(argv)
+    try:
+        overrides = config_lib.parse_cli_overrides(rest)
+        if overrides and a.cmd not in CONFIGS:
+            raise ValueError(f"{a.cmd} takes no --config overrides")
+        cfg = _config(CONFIGS[a.cmd], overrides) if a.cmd in CONFIGS else None
+    except ValueError as e:
+        p.error(str(e))
+    out = Path(a.out)
+    try:
+        if cfg is not None:
+            print("config:", json.dumps(config_lib.config_to_dict(cfg)), flush=True)
+        if a.cmd == "data":
+            make_data(a.hands, a.objects, cfg, Path(a.grasps or out / "grasps"), a.backend,
+                      a.max_minutes, Path(a.candidates or out / "candidates"), a.phase, a.nthread)
+        elif a.cmd == "priors":
+            make_priors(a.hands, cfg, Path(a.grasps), Path(a.priors or out / "priors"),
+                        Path(a.figures or out / "figures"))
+        elif a.cmd == "baseline":
+            run_baseline(a.hands, tuple(a.splits), cfg, a.backend, a.max_minutes,
+                         Path(a.cache or out / "baseline"), a.objects_limit,
+                         Path(a.candidates or out / "candidates" / "baseline"), a.objects_per_call,
+                         a.nthread, a.phase)
+        else:
+            print(write_report(Path(a.report or out / "graspdata.md"), Path(a.grasps),
+                               Path(a.cache or out / "baseline")))
+    except (ValueError, KeyError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
