@@ -82,7 +82,7 @@ def test_buried_palm_flagged_by_penetration(res_c):
 
 
 def test_same_inputs_same_labels(scene, batch, res_c):
-    again = sim.evaluate(scene, None, batch, key=None, backend="c", nthread=1)
+    again = sim.evaluate(scene, None, batch, backend="c", nthread=1)
     np.testing.assert_array_equal(again.success, res_c.success)
     np.testing.assert_allclose(again.displacement, res_c.displacement, rtol=0, atol=1e-6)
 

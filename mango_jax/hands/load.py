@@ -58,10 +58,6 @@ class Hand:
         from mujoco import mjx
         return mjx.put_model(self.mj_model)
 
-    @property
-    def xml_path(self) -> Path:
-        return self.path / "hand.xml"
-
     def spec(self, visual: bool = False) -> mujoco.MjSpec:
         """The hand's MjSpec; with ``visual=True`` the visual meshes are kept (needs assets)."""
         return load_spec(self.path, visual=visual)

@@ -67,9 +67,6 @@ class Tree:
     joints: tuple[Joint, ...]          # depth-first order from the root, children in file order
     actuated: tuple[str, ...]          # the URDF's actuated joints (file order, mimic excluded)
 
-    def child_joints(self, link: str) -> list[Joint]:
-        return [j for j in self.joints if j.parent == link]
-
 
 def _resolve_mesh(filename: str, urdf_dir: Path, link: str) -> tuple[Path, str]:
     """Resolve ``package://pkg/rel``, ``file://`` and relative mesh paths."""

@@ -42,14 +42,6 @@ class FieldNetConfig:
     ffn_mult: int = 2
 
 
-def _mlp(x, widths, name):
-    for i, w in enumerate(widths):
-        x = nn.Dense(w, name=f"{name}_{i}")(x)
-        if i < len(widths) - 1:
-            x = nn.gelu(x)
-    return x
-
-
 class FFN(nn.Module):
     d: int
     mult: int

@@ -411,7 +411,7 @@ def force_closure(x: jax.Array, n: jax.Array) -> jax.Array:
 
 
 def energy_terms(model, kp: kinematics.Keypoints, hg: HandGeometry, og: ObjectGeometry,
-                 q: jax.Array, contacts: jax.Array, hand_mimic=()) -> dict:
+                 q: jax.Array, contacts: jax.Array) -> dict:
     """All energy terms of one grasp. q [Q], contacts [n_contacts] indices into hg.candidates."""
     xpos, xmat = kinematics.fk(model, q)
     rot = xmat[kp.body]

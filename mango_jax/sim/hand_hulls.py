@@ -17,7 +17,6 @@ import functools
 
 import mujoco
 import numpy as np
-import trimesh
 from scipy.spatial.transform import Rotation
 
 from mango_jax import assets
@@ -50,14 +49,6 @@ def link_hulls(hand_name: str, urdf_path: str, max_vertices: int = MAX_VERTICES)
             continue
         out[name] = (np.asarray(hull.vertices, np.float64), np.asarray(hull.faces, np.int32))
     return out
-
-
-def hand_link_hulls(hand, max_vertices: int = MAX_VERTICES) -> dict:
-    """link name -> trimesh hull in the link frame, for every link that has a collision geom."""
-    urdf = assets.hand_urdf(hand.name)
-    hulls = link_hulls(hand.name, str(urdf), max_vertices)
-    return {n: trimesh.Trimesh(v, f, process=False) for n, (v, f) in hulls.items()
-            if n in hand.meta["collision"]}
 
 
 def apply(spec: mujoco.MjSpec, hand, max_vertices: int = MAX_VERTICES) -> int:

@@ -39,18 +39,17 @@ def _directions(scene: Scene, q: np.ndarray, directions) -> np.ndarray:
     return dirs
 
 
-def evaluate(hand, obj, q, key=None, cfg: SimConfig = SimConfig(), backend: str = "auto",
+def evaluate(hand, obj, q, cfg: SimConfig = SimConfig(), backend: str = "auto",
              nthread: int | None = None, directions: np.ndarray | None = None) -> SimResult:
     """Run the simulation test on a batch of grasps.
 
     hand: Hand, hand name, or a Scene (then obj and cfg are taken from it; pass obj=None).
-    q [B, Q] grasps (host or device array). key: PRNG key, accepted for API symmetry; the test
-    is deterministic (no randomness), so equal inputs give equal labels.
+    q [B, Q] grasps (host or device array). The test is deterministic (no randomness), so equal
+    inputs give equal labels.
     backend: 'mjx', 'c' or 'auto' (see default_backend). nthread: C threads (default all cores).
     directions [B, J]: closing direction per joint in {-1, 0, +1} instead of the protocol's
     geometric rule (diagnostics only; 0 holds the joint at q).
     """
-    del key  # the protocol has no random element
     scene = hand if isinstance(hand, Scene) else make_scene(hand, obj, cfg)
     q = check_inputs(scene, q)
     if backend == "auto":

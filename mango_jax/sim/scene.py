@@ -244,15 +244,3 @@ def _scale_gains_by_inertia(model: mujoco.MjModel, hand, cfg: SimConfig) -> None
             model.actuator_gainprm[a, 0] = kp
             model.actuator_biasprm[a, 1] = -kp
             model.actuator_forcerange[a] = np.array([-1.0, 1.0]) * cfg.joint_force_limit * inertia / cfg.joint_armature
-
-
-def servo_gains(scene: Scene) -> dict:
-    """Per hand joint: kp (N m/rad or N/m) and damping of the scene's servos."""
-    m = scene.mj_model
-    out = {}
-    for a in range(m.nu):
-        jid = int(m.actuator_trnid[a, 0])
-        name = m.joint(jid).name
-        if name not in hands_lib.WRIST_JOINTS:
-            out[name] = dict(kp=float(m.actuator_gainprm[a, 0]), damping=float(m.dof_damping[m.jnt_dofadr[jid]]))
-    return out
