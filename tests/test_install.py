@@ -1,0 +1,95 @@
+"""An installed, non-editable build: the wheel's package data loads, and the demo writes only under
+its output root (nothing in the repository, the install directory or the working directory)."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+HAND = "barrett"
+
+CHECK = """
+import sys
+from pathlib import Path
+import mango_jax as mj
+from mango_jax import assets, objects
+site = Path(sys.argv[1]).resolve()
+assert Path(mj.__file__).resolve().is_relative_to(site), mj.__file__
+assert assets.PACKAGE_DATA.resolve().is_relative_to(site), assets.PACKAGE_DATA
+assert len(assets.split_objects("cmap.test")) == 10
+cfg, params = mj.pretrain.load_release(assets.package_data("robot_encoder.msgpack"))
+assert cfg.encoder.dim == 512 and params["encoder"]
+assert len(mj.graspdata.load_grasps(sys.argv[2])["q"]) > 1000
+assert mj.load_primitives("ycb+banana").mu.shape == (256, 3)
+assert len(list(objects.cache_dirs()[0].glob("*.npz"))) == 87
+print("package data ok")
+"""
+
+
+def _tree(root: Path) -> dict[str, tuple[int, int]]:
+    """relative path -> (size, mtime_ns) of every file under root (git's and pytest's own
+    folders and bytecode caches left out)."""
+    out = {}
+    for dirpath, dirnames, files in os.walk(root):
+        dirnames[:] = [d for d in dirnames if d not in (".git", ".pytest_cache", "__pycache__")]
+        for f in files:
+            p = Path(dirpath) / f
+            st = p.stat()
+            out[str(p.relative_to(root))] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(site dir, env) of the project built as a wheel from a copy of its sources and installed
+    with ``pip install --target`` (no editable hook)."""
+    tmp = tmp_path_factory.mktemp("install")
+    src = tmp / "src"
+    src.mkdir()
+    for f in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / f, src / f)
+    shutil.copytree(REPO / "mango_jax", src / "mango_jax",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    pip = [sys.executable, "-m", "pip", "-q", "--disable-pip-version-check"]
+    subprocess.run(pip + ["wheel", "--no-deps", "-w", str(tmp / "wheel"), str(src)], check=True,
+                   timeout=300)
+    wheel = next((tmp / "wheel").glob("mango_jax-*.whl"))
+    site = tmp / "site"
+    subprocess.run(pip + ["install", "--no-deps", "--no-compile", "--target", str(site), str(wheel)],
+                   check=True, timeout=300)
+    hands = tmp / "hands"            # one converted hand keeps the demo small
+    shutil.copytree(REPO / "hands_mjcf" / HAND, hands / HAND)
+    env = dict(os.environ, PYTHONPATH=str(site), MANGO_HANDS=str(hands), PYTHONDONTWRITEBYTECODE="1",
+               MPLCONFIGDIR=str(tmp / "mpl"), JAX_PLATFORMS="cpu")
+    from mango_jax import assets
+    env["MANGO_ASSETS"] = str(assets.asset_root().resolve())
+    return site, env
+
+
+def test_installed_package_data_loads(installed, tmp_path):
+    site, env = installed
+    r = subprocess.run([sys.executable, "-c", CHECK, str(site), HAND], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "package data ok" in r.stdout
+
+
+def test_installed_demo_writes_only_under_its_output_root(installed, tmp_path):
+    site, env = installed
+    cwd, out = tmp_path / "cwd", tmp_path / "out"
+    cwd.mkdir()
+    repo_before, site_before = _tree(REPO), _tree(site)
+    r = subprocess.run([sys.executable, "-m", "mango_jax", "demo", "--object", "contactdb+cube_small",
+                        "--out", str(out)], cwd=cwd, env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert [p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()] == ["demo/keypoints.png"]
+    assert not any(cwd.iterdir())
+    assert _tree(site) == site_before
+    changed = {k for k, v in _tree(REPO).items() if repo_before.get(k) != v}
+    assert not changed, sorted(changed)[:10]
