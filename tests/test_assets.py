@@ -139,7 +139,7 @@ def test_failed_download_names_file_and_fix(mirror, tmp_path):
         dl._fetch(dl._entry_url(e, base), e["path"], retries=1)
     msg = str(err.value)
     assert e["path"] in msg and "404" in msg and "rerun" in msg
-    assert assets_main(["download", "--dest", str(tmp_path / "b"), "--base-url", base,
+    assert assets_main(["download", "--out", str(tmp_path / "b"), "--base-url", base,
                         "--only", "hands/allegro/allegro.urdf"]) == 1
 
 

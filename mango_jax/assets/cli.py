@@ -12,7 +12,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m mango_jax assets")
     sub = p.add_subparsers(dest="cmd", required=True)
     d = sub.add_parser("download", help="download + convert the manifest's assets (resumable)")
-    d.add_argument("--out", "--dest", dest="out", default="assets",
+    d.add_argument("--out", default="assets",
                    help="asset root to write (default ./assets, the first one the library searches)")
     d.add_argument("--only", default=None, help="fnmatch pattern on paths, e.g. 'objects/ycb/*'")
     d.add_argument("--base-url", default=None, help=f"mirror replacing {UPSTREAM_BASE}")
