@@ -41,8 +41,8 @@ import numpy as np
 from flax import struct
 from scipy.spatial import cKDTree
 
-from . import kinematics
-from .rotations import axis_angle, euler_xyz, rotation_between
+from mango_jax.hands import kinematics
+from mango_jax.rotations import axis_angle, euler_xyz, rotation_between
 
 # MuJoCo geom type ids of the primitives the hand converter fits.
 _SPHERE, _CAPSULE, _CYLINDER, _BOX = (int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE),
@@ -411,7 +411,7 @@ def force_closure(x: jax.Array, n: jax.Array) -> jax.Array:
 
 
 def energy_terms(model, kp: kinematics.Keypoints, hg: HandGeometry, og: ObjectGeometry,
-                 q: jax.Array, contacts: jax.Array, hand_mimic=()) -> dict:
+                 q: jax.Array, contacts: jax.Array) -> dict:
     """All energy terms of one grasp. q [Q], contacts [n_contacts] indices into hg.candidates."""
     xpos, xmat = kinematics.fk(model, q)
     rot = xmat[kp.body]
