@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-DEMO_OBJECT ?= contactdb+cylinder_small
+DEMO_OBJECT ?= contactdb+camera
 
 .PHONY: help install test demo assets hands objects gaussians sim pretrain train eval data baseline bench results clean
 

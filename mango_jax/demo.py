@@ -1,12 +1,16 @@
-"""`make demo`: every converted hand at a random pose beside an object, as one picture
-(``python -m mango_jax demo --object NAME [--out ROOT]`` writes ``ROOT/demo/keypoints.png``).
+"""`make demo`: the main job on the committed release, on a CPU, in a few minutes.
 
-Until the grasp pipeline exists this shows what the foundation provides: converted hands, MJX
-forward kinematics of their keypoints, and a loaded, repaired object.
+``python -m mango_jax demo [--object NAME] [--hands A,B] [-n 4] [--out ROOT]``: a few grasps for two
+hands (a seen one and the zero-shot one by default) on a test object, synthesised by the released
+field model (:func:`mango_jax.api.synthesize`), judged by the simulation test's C path, and drawn one
+picture per hand with each grasp's success (``ROOT/demo/<hand>.png``, ``ROOT/demo/summary.json``).
+``demo keypoints`` draws every converted hand's keypoints at a random pose instead (no model needed).
 """
 from __future__ import annotations
 
 import argparse
+import json
+import time
 from pathlib import Path
 
 import jax
@@ -58,13 +62,63 @@ def render_keypoints(out: Path, object_name: str, seed: int = 0) -> Path:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m mango_jax demo", description=__doc__)
-    p.add_argument("--object", required=True, help="benchmark object 'dataset+name' or a mesh path")
-    p.add_argument("--out", default=str(assets.DEFAULT_OUT),
-                   help="output root: writes OUT/demo/keypoints.png (default runs)")
-    p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args(argv)
-    print(f"wrote {render_keypoints(Path(args.out) / 'demo' / 'keypoints.png', args.object, args.seed)}")
-    return 0
+def run_demo(out: Path, object_name: str, hand_names: list[str], n: int = 4, seed: int = 0) -> dict:
+    """Synthesise n grasps per hand on one object, judge them (C path) and draw them.
 
+    Writes ``out/<hand>.png`` per hand and ``out/summary.json``; returns the summary."""
+    from mango_jax import api, handmodel, sim
+    from mango_jax.assets.fileio import atomic_write
+    from mango_jax.train import field as field_train
+
+    fm = field_train.load_release()
+    prims = api.load_primitives(object_name, fm.cfg.data.objects)
+    synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
+    out.mkdir(parents=True, exist_ok=True)
+    summary = dict(object=object_name, n=n, seed=seed, release=json.loads(fm.meta_json), hands={})
+    for i, name in enumerate(hand_names):
+        t = time.perf_counter()
+        hm = handmodel.hand_model(name)
+        q, _ = synth(fm, hm, prims, jax.random.fold_in(jax.random.key(seed), i), n=n)
+        q = np.asarray(jax.block_until_ready(q))
+        t_synth = time.perf_counter() - t
+        scene = sim.make_scene(name, object_name)
+        r = sim.evaluate(scene, None, q, backend="c")
+        qpos = np.concatenate([q, np.tile([0, 0, 0, 1, 0, 0, 0.0], (n, 1))], 1)
+        titles = [f"{name} #{k}: {'holds' if ok else 'fails'} ({1e3 * d:.0f} mm)"
+                  for k, (ok, d) in enumerate(zip(r.success, r.displacement))]
+        with atomic_path(out / f"{name}.png") as tmp:
+            renderer = sim.render_poses(scene, qpos, titles, tmp, cols=min(n, 4))
+        summary["hands"][name] = dict(success=r.success.tolist(), success_rate=float(r.success.mean()),
+                                      synth_s_incl_compile=round(t_synth, 2), renderer=renderer)
+        print(f"{name}: {int(r.success.sum())}/{n} grasps hold ({t_synth:.0f} s synthesis incl. "
+              f"compilation) -> {out / (name + '.png')}", flush=True)
+    atomic_write(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(argv if argv is not None else __import__("sys").argv[1:])
+    keypoints = bool(argv) and argv[0] == "keypoints"
+    if keypoints:
+        argv.pop(0)
+    p = argparse.ArgumentParser(prog="python -m mango_jax demo" + (" keypoints" if keypoints else ""),
+                                description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--object", default=None,
+                   help="benchmark object 'dataset+name' or a mesh path (default: the first cmap.test object)")
+    p.add_argument("--out", default=str(assets.DEFAULT_OUT), help="output root: writes OUT/demo/ (default runs)")
+    p.add_argument("--seed", type=int, default=0)
+    if not keypoints:
+        p.add_argument("--hands", default=None,
+                       help="comma-separated hands (default: the first seen hand and the first unseen one)")
+        p.add_argument("-n", type=int, default=4, help="grasps per hand (default 4)")
+    args = p.parse_args(argv)
+    obj = args.object or assets.split_objects("cmap.test")[0]
+    if keypoints:
+        print(f"wrote {render_keypoints(Path(args.out) / 'demo' / 'keypoints.png', obj, args.seed)}")
+        return 0
+    if args.n < 1:
+        p.error(f"-n {args.n}: give at least one grasp")
+    names = (args.hands.split(",") if args.hands
+             else [assets.split_hands("seen")[0], assets.split_hands("unseen")[0]])
+    run_demo(Path(args.out) / "demo", obj, names, args.n, args.seed)
+    return 0

@@ -84,7 +84,7 @@ def test_installed_demo_writes_only_under_its_output_root(installed, tmp_path):
     cwd, out = tmp_path / "cwd", tmp_path / "out"
     cwd.mkdir()
     repo_before, site_before = _tree(REPO), _tree(site)
-    r = subprocess.run([sys.executable, "-m", "mango_jax", "demo", "--object", "contactdb+cube_small",
+    r = subprocess.run([sys.executable, "-m", "mango_jax", "demo", "keypoints", "--object", "contactdb+cube_small",
                         "--out", str(out)], cwd=cwd, env=env, capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -45,7 +45,7 @@ from mango_jax.sim.config import (CONTROL_SPEC, OBJECT_BODY, OBJECT_CONAFFINITY,
                                   PROTOCOL_VERSION, PUSH_DIRS, STATE_SPEC, SimConfig, SimResult)
 from mango_jax.sim.controller import closing_directions, initial_state
 from mango_jax.sim.judge import default_backend, evaluate, mjx_compile_count, rollout_trajectory
-from mango_jax.sim.render import render_strip
+from mango_jax.sim.render import render_poses, render_strip
 from mango_jax.sim.robust import RobustResult, evaluate_robust, variant_scene
 from mango_jax.sim.scene import HAND_COLLISIONS, Scene, make_scene, object_hulls, scene_model
 from mango_jax.sim.variants import ROBUST_VARIANTS, Variant
@@ -54,4 +54,4 @@ __all__ = ["CONTROL_SPEC", "HAND_COLLISIONS", "OBJECT_BODY", "OBJECT_CONAFFINITY
            "PROTOCOL_VERSION", "PUSH_DIRS", "ROBUST_VARIANTS", "RobustResult", "STATE_SPEC", "Scene",
            "SimConfig", "SimResult", "Variant", "closing_directions", "default_backend", "evaluate",
            "evaluate_robust", "initial_state", "make_scene", "mjx_compile_count", "object_hulls",
-           "render_strip", "rollout_trajectory", "scene_model", "variant_scene"]
+           "render_poses", "render_strip", "rollout_trajectory", "scene_model", "variant_scene"]
