@@ -59,3 +59,19 @@ def test_table1_run_resumes_and_tabulates(release, tmp_path):
     md = table1.markdown(res, cfg)
     assert "| mango-jax | c |" in md and "MANGO-Grasp (paper)" in md
     json.dumps({"|".join(k): v for k, v in res.items()})
+
+
+def test_table1_robust_columns_beside_nominal(release, tmp_path):
+    cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=3, seeds=(0,),
+                            objects_limit=1, backends=("c",), nthread=2, release=str(release),
+                            realise=RealiseConfig(steps=4), robust=True)
+    table1.run(cfg, tmp_path, progress=False)
+    z = np.load(table1.result_path(tmp_path, "barrett", "cmap.test",
+                                   table1.assets.split_objects("cmap.test")[0], 0))
+    assert z["robust_c"].dtype == bool and z["robust_c"].shape == (3,)
+    assert not (z["robust_c"] & ~z["success_c"]).any()              # robust implies nominal success
+    row = table1.table(tmp_path)[("barrett", "cmap.test", "c")]
+    assert row["robust_mean"] == pytest.approx(100 * z["robust_c"].mean())
+    assert row["robust_mean"] <= row["mean"]
+    columns, rows = table1.table_rows(table1.table(tmp_path), cfg)
+    assert [r[1] for r in rows[:2]] == ["c", "c, robust"] and all(len(r) == len(columns) for r in rows)

@@ -26,6 +26,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--markdown", default=None, help="also write the table to this file")
     p.add_argument("--baseline", default=None,
                    help="optimisation-baseline cache (python -m mango_jax data baseline) for its row")
+    p.add_argument("--record", default=None,
+                   help="also write the table as a JSON record (for `make results`) to this file")
+    p.add_argument("--device", default="unknown", help="the machine that ran it, for the record")
+    p.add_argument("--command", default=None, help="the command that made the results, for the record")
     p.add_argument("--no-progress", action="store_true")
     args, rest = p.parse_known_args(argv)
     try:
@@ -43,6 +47,11 @@ def main(argv: list[str] | None = None) -> int:
                      json.dumps({"|".join(k): v for k, v in res.items()}, indent=1) + "\n")
         if args.markdown:
             atomic_write(Path(args.markdown), md + "\n")
+        if args.record:
+            columns, rows = T.table_rows(res, saved, base)
+            records.write_record(args.record, command=args.command or "python -m mango_jax eval " + " ".join(
+                sys.argv[1:] if argv is None else [cmd, *argv]), device=args.device, columns=columns, rows=rows,
+                config=config_lib.config_to_dict(saved), numbers={"|".join(k): v for k, v in res.items()})
     except (ValueError, FileNotFoundError, KeyError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -45,6 +45,7 @@ class EvalConfig:
     backends: tuple[str, ...] = ("c",)   # judges: "c" and/or "mjx"
     nthread: int = 0                     # MuJoCo C threads (0 = all cores)
     release: str = ""                    # field-model release ("" = the package's)
+    robust: bool = False                 # also robust success (nominal and every sim.ROBUST_VARIANTS)
     realise: RealiseConfig = RealiseConfig()
 
 
@@ -98,7 +99,12 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
                       sim_config=np.asarray(sim_signature()))
         for b in cfg.backends:
             t = time.perf_counter()
-            r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
+            if cfg.robust:   # the variants run on the nominal successes only (the rest cannot be robust)
+                rr = sim.evaluate_robust(scene, None, q, backend=b, nthread=cfg.nthread or None, prune=True)
+                r = rr.nominal
+                arrays[f"robust_{b}"] = rr.robust
+            else:
+                r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
             arrays[f"success_{b}"] = r.success
             arrays[f"penetration_{b}"] = r.penetration.astype(np.float32)
             arrays[f"sim_seconds_{b}"] = np.float64(time.perf_counter() - t)
@@ -120,7 +126,7 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
     for hand in eval_hands(cfg):
         for split in cfg.splits:
             for b in cfg.backends:
-                per_obj, qs, pen, t_s, n_q = [], [], [], 0.0, 0
+                per_obj, per_obj_r, qs, pen, t_s, n_q = [], [], [], [], 0.0, 0
                 for obj in assets.split_objects(split)[:cfg.objects_limit or None]:
                     zs = [np.load(p) for p in (result_path(out, hand, split, obj, s) for s in cfg.seeds)
                           if p.is_file()]
@@ -128,6 +134,8 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                     if len(zs) != len(cfg.seeds):
                         continue
                     per_obj.append([float(z[f"success_{b}"].mean()) for z in zs])
+                    if all(f"robust_{b}" in z for z in zs):
+                        per_obj_r.append([float(z[f"robust_{b}"].mean()) for z in zs])
                     qs += [z["q"][z[f"success_{b}"]] for z in zs]
                     pen += [float(1e3 * z[f"penetration_{b}"].mean()) for z in zs]
                     t_s += sum(float(z["synth_seconds"]) for z in zs)
@@ -136,7 +144,12 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                     continue
                 per_seed = 100 * np.mean(per_obj, axis=0)
                 q_ok = np.concatenate(qs) if qs else np.zeros((0, 1))
+                robust = {}
+                if len(per_obj_r) == len(per_obj):      # robust only where every object has it
+                    r_seed = 100 * np.mean(per_obj_r, axis=0)
+                    robust = dict(robust_mean=float(r_seed.mean()), robust_std=float(r_seed.std()))
                 res[(hand, split, b)] = dict(
+                    **robust,
                     mean=float(per_seed.mean()), std=float(per_seed.std()), per_seed=per_seed.tolist(),
                     diversity=joint_diversity(q_ok) if len(q_ok) > 1 else float("nan"),
                     penetration_mm=float(np.mean(pen)), s_per_grasp=t_s / max(n_q, 1),
@@ -144,29 +157,42 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
     return res
 
 
-def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
-    """Table I in the paper's layout: one row per method x judge, columns (split, hand)."""
+def table_rows(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> tuple[list[str], list[list[str]]]:
+    """Table I in the paper's layout: columns (split, hand), one row per method x judge, and the
+    robust success of each judge where it was measured. Returns (columns, rows of cells)."""
     hands_ = eval_hands(cfg)
     unseen = set(assets.split_hands("unseen"))
     cols = [(s, h) for s in cfg.splits for h in hands_]
-    head = "| method | judge | " + " | ".join(f"{s} {h}{' (zero-shot)' if h in unseen else ''}"
-                                             for s, h in cols) + " |"
-    lines = [head, "|" + " --- |" * (len(cols) + 2)]
+    columns = ["method", "judge"] + [f"{s} {h}{' (zero-shot)' if h in unseen else ''}" for s, h in cols]
+
+    def cell(r, key):
+        c = f"{r[key + 'mean']:.1f} +- {r[key + 'std']:.1f}"
+        return c if r["n_objects"] == r["n_expected"] else c + f" ({r['n_objects']}/{r['n_expected']} obj)"
+
+    rows = []
     for b in cfg.backends:
-        cells = [(f"{res[(h, s, b)]['mean']:.1f} +- {res[(h, s, b)]['std']:.1f}"
-                  + ("" if res[(h, s, b)]["n_objects"] == res[(h, s, b)]["n_expected"]
-                     else f" ({res[(h, s, b)]['n_objects']}/{res[(h, s, b)]['n_expected']} obj)"))
-                 if (h, s, b) in res else "-" for s, h in cols]
-        lines.append(f"| mango-jax | {b} | " + " | ".join(cells) + " |")
+        rows.append(["mango-jax", b] + [cell(res[(h, s, b)], "") if (h, s, b) in res else "-"
+                                        for s, h in cols])
+        if any("robust_mean" in res.get((h, s, b), {}) for s, h in cols):
+            rows.append(["mango-jax", f"{b}, robust"] + [
+                cell(res[(h, s, b)], "robust_") if "robust_mean" in res.get((h, s, b), {}) else "-"
+                for s, h in cols])
     if baseline:
-        cells = [f"{baseline[(h, s)]['mean']:.1f} +- {baseline[(h, s)]['std']:.1f}"
-                 if (h, s) in baseline else "-" for s, h in cols]
-        lines.append("| optimisation baseline (graspdata) | c | " + " | ".join(cells) + " |")
+        rows.append(["optimisation baseline (graspdata)", "c"] + [
+            f"{baseline[(h, s)]['mean']:.1f} +- {baseline[(h, s)]['std']:.1f}" if (h, s) in baseline else "-"
+            for s, h in cols])
     for name, row in PAPER_ROWS.items():
         cells = []
         for s, h in cols:
             seen_avg, zs = row.get(s, (None, None))
             cells.append(f"{zs:.2f}" if h in unseen and zs is not None else
                          (f"{seen_avg:.2f} (seen avg)" if seen_avg is not None else "-"))
-        lines.append(f"| {name} | Isaac Gym | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        rows.append([name, "Isaac Gym"] + cells)
+    return columns, rows
+
+
+def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
+    """Table I as a markdown table (:func:`table_rows`)."""
+    columns, rows = table_rows(res, cfg, baseline)
+    return "\n".join(["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
+                     + ["| " + " | ".join(r) + " |" for r in rows])
