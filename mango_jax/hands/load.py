@@ -16,7 +16,7 @@ import numpy as np
 
 from mango_jax import assets
 from mango_jax.hands import kinematics
-from mango_jax.hands.mjcf import FORMAT_VERSION, VISUAL_GROUP
+from mango_jax.hands.mjcf import CONVERTED_MESH_DIR, FORMAT_VERSION, VISUAL_GROUP
 from mango_jax.hands.urdf import HandError
 
 HANDS_ENV = "MANGO_HANDS"
@@ -90,6 +90,12 @@ def load_spec(path: Path, visual: bool = False) -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_file(str(path / "hand.xml")) if visual else None
     if visual:
         spec.meshdir = str(urdf_dir(path, meta))
+        # Meshes converted into the hand folder (formats MuJoCo cannot read, hands.mjcf.mujoco_mesh)
+        # are found there, wherever the URDF folder now lies.
+        conv = meta.get("converted_meshes", {})
+        for m in spec.meshes:
+            if m.name in conv:
+                m.file = str((path / CONVERTED_MESH_DIR / conv[m.name]).resolve())
         return spec
     # Without visuals: drop mesh geoms and assets so no mesh file is read (FK, MJX, simulation).
     text = (path / "hand.xml").read_text()

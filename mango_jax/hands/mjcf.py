@@ -6,7 +6,9 @@ A converted hand is a folder ``<hands root>/<hand>/`` (the committed ones: ``han
   joints (slides x, y, z, then hinges about x, y, z, i.e. intrinsic XYZ Euler angles), so a grasp
   ``q = (wrist translation [3], wrist rotation [3], joint angles [J])`` is exactly the model's qpos.
   Links joined by fixed joints are merged into one body (inertias combined). Visual meshes are
-  group-2 geoms that do not collide (meshes read from the URDF's folder); collision is one fitted
+  group-2 geoms that do not collide (meshes read from the URDF's folder; a format MuJoCo cannot
+  decode, e.g. .glb/.gltf/.dae/.ply, is converted once to binary STL under ``meshes/<content
+  hash>.stl`` in the hand's folder, see :func:`mujoco_mesh`); collision is one fitted
   primitive per link (group 3) that collides with objects only (contype 2 / conaffinity 1, so no
   hand-hand pairs).
 * ``hand.json``  joint order, limits, link -> body table, kinematic graph, fit fidelity, repairs.
@@ -19,6 +21,7 @@ qpos slot, and :func:`mango_jax.hands.kinematics.sample_q` sets them from their 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import io
 import json
 import logging
@@ -31,7 +34,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from mango_jax import assets
-from mango_jax.assets.fileio import atomic_write
+from mango_jax.assets.fileio import atomic_path, atomic_write
 from mango_jax.hands import collision
 from mango_jax.hands.urdf import MOVING, HandError, Tree, link_surface, read_urdf
 
@@ -42,6 +45,9 @@ WRIST_JOINTS = ("wrist_tx", "wrist_ty", "wrist_tz", "wrist_rx", "wrist_ry", "wri
 VISUAL_GROUP, COLLISION_GROUP = 2, 3
 # Collision bits: hand geoms collide with object geoms only (see module docstring).
 HAND_CONTYPE, HAND_CONAFFINITY = 2, 1
+# Mesh formats MuJoCo's compiler decodes itself; every other one trimesh reads is converted.
+MUJOCO_MESH_FORMATS = (".stl", ".obj", ".msh")
+CONVERTED_MESH_DIR = "meshes"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,6 +61,40 @@ class ConvertConfig:
 
 
 # ----------------------------------------------------------------------------- conversion
+
+def file_hash(path: str | os.PathLike, n: int = 16) -> str:
+    """The first ``n`` hex digits of the SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()[:n]
+
+
+def mujoco_mesh(path: str | os.PathLike, cache_dir: str | os.PathLike) -> Path:
+    """A mesh file MuJoCo can read for the mesh at ``path``: the file itself when MuJoCo decodes
+    its format, else a binary STL ``cache_dir/<content hash>.stl`` written once (later calls with
+    the same bytes reuse it). Scene-graph formats (glb, gltf, dae) are flattened into one mesh with
+    their node transforms applied, as :func:`mango_jax.hands.urdf.geometry_mesh` reads them, so
+    the visual mesh and the keypoints/collision fits see the same surface."""
+    path = Path(path)
+    if path.suffix.lower() in MUJOCO_MESH_FORMATS:
+        return path
+    out = Path(cache_dir) / f"{file_hash(path)}.stl"
+    if out.is_file():
+        return out
+    try:
+        m = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as e:
+        raise HandError(f"mesh {path} does not load with trimesh ({type(e).__name__}: {e}); export "
+                        "it as .stl or .obj") from e
+    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
+        raise HandError(f"mesh {path} has no triangles; replace the file")
+    with atomic_path(out) as tmp:
+        m.export(tmp, file_type="stl")
+    log.info("mesh %s converted to %s", path, out)
+    return out
+
 
 def _tf(pos=None, rot=None) -> np.ndarray:
     t = np.eye(4)
@@ -186,6 +226,7 @@ def build_spec(tree: Tree, mjcf_dir: Path, cfg: ConvertConfig = ConvertConfig())
 
     # Visual geoms (meshes from the URDF folder) and one fitted collision primitive per link.
     mesh_names: dict[tuple, str] = {}
+    converted: dict[str, str] = {}     # mesh asset name -> file name under CONVERTED_MESH_DIR
     fits = {}
     for n in tree.links:
         if n not in body_of:
@@ -199,7 +240,14 @@ def build_spec(tree: Tree, mjcf_dir: Path, cfg: ConvertConfig = ConvertConfig())
                 key = (g.rel_path, tuple(_r(g.scale)))
                 if key not in mesh_names:
                     mesh_names[key] = f"mesh{len(mesh_names)}_{Path(g.rel_path).stem}"
-                    spec.add_mesh(name=mesh_names[key], file=g.rel_path, scale=_r(g.scale))
+                    src = mujoco_mesh(g.path, mjcf_dir / CONVERTED_MESH_DIR)
+                    rel = g.rel_path
+                    if src != g.path:
+                        # Relative to meshdir (the URDF folder), so hand.xml loads as written;
+                        # load_spec re-anchors it in the hand folder should the two move apart.
+                        rel = os.path.relpath(src.resolve(), tree.path.parent.resolve())
+                        converted[mesh_names[key]] = src.name
+                    spec.add_mesh(name=mesh_names[key], file=rel, scale=_r(g.scale))
                 body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_names[key], **kw)
             elif g.kind == "box":
                 body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=_r(g.size / 2), **kw)
@@ -250,6 +298,7 @@ def build_spec(tree: Tree, mjcf_dir: Path, cfg: ConvertConfig = ConvertConfig())
         collision={n: dict(kind=p.kind, mean_dist_mm=round(p.mean_dist_mm, 3),
                            p95_dist_mm=round(p.p95_dist_mm, 3)) for n, p in fits.items()},
         repairs=repairs,
+        converted_meshes=converted,
     )
     return spec, meta
 
