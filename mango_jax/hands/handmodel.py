@@ -157,7 +157,8 @@ def _mimic_roots(mimic: tuple) -> dict:
 def feasible_bounds(hm: HandModel) -> tuple[jax.Array, jax.Array]:
     """Bounds of the feasible set of q: (lo [Q], hi [Q]).
 
-    Wrist entries (0:6) are unbounded (-inf, +inf). A hand joint's entry is its own limits; a
+    ``hm``: a HandModel or a Hand (q_lower, q_upper, mimic, name). Wrist entries (0:6) are
+    unbounded (-inf, +inf). A hand joint's entry is its own limits; a
     mimic leader's entry is additionally intersected with the preimage of every follower's limits
     under q_f = mult * q_leader + off (chains of mimic joints composed), so that clipping q into
     [lo, hi] and then setting the followers from their leaders (kinematics.apply_mimic) keeps

@@ -47,10 +47,14 @@ def apply_mimic(hand, q: jax.Array) -> jax.Array:
 
 
 def sample_q(key: jax.Array, hand, shape: tuple[int, ...] = ()) -> jax.Array:
-    """Uniform q within the hand's sampling bounds (mimic joints follow their leaders).
-
-    Returns [*shape, Q] float32.
+    """Uniform q in the hand's feasible set: the wrist within its sampling bounds, every joint
+    within its own limits, mimic followers included (a leader is drawn from the range
+    :func:`mango_jax.hands.handmodel.feasible_bounds` leaves it, then its followers are set).
+    ``hand``: a Hand or a HandModel. Returns [*shape, Q] float32.
     """
-    lo, hi = jnp.asarray(hand.q_lower), jnp.asarray(hand.q_upper)
+    from mango_jax.hands import handmodel   # imports this module
+    lo, hi = handmodel.feasible_bounds(hand)
+    lo = jnp.maximum(jnp.asarray(hand.q_lower, jnp.float32), lo)
+    hi = jnp.minimum(jnp.asarray(hand.q_upper, jnp.float32), hi)
     q = jax.random.uniform(key, (*shape, hand.nq), minval=lo, maxval=hi)
-    return apply_mimic(hand, q)
+    return handmodel.project_q(hand, q, (lo, hi))   # sets followers (chains too)

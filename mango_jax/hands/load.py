@@ -169,8 +169,21 @@ def check_q(hand: Hand, q, name: str = "q") -> np.ndarray:
     lo, hi = hand.q_lower[6:] - 1e-4, hand.q_upper[6:] + 1e-4
     bad = (j < lo) | (j > hi)
     if np.any(bad):
-        k = int(np.argwhere(bad)[0][-1])
-        raise ValueError(f"{name}: joint {hand.joint_names[6 + k]!r} = {j.reshape(-1, j.shape[-1])[0, k]:.4f}"
-                         f" outside its limits [{hand.q_lower[6 + k]:.4f}, {hand.q_upper[6 + k]:.4f}]; "
-                         "clip q into the limits")
+        flat = j.reshape(-1, j.shape[-1])
+        rows = np.flatnonzero(bad.reshape(flat.shape).any(-1))
+        r = int(rows[0])
+        k = int(np.flatnonzero(bad.reshape(flat.shape)[r])[0])
+        where = f"row {r}" if q.ndim > 1 else "q"
+        if q.ndim > 2:
+            where += f" (index {np.unravel_index(r, q.shape[:-1])})"
+        joint = hand.joint_names[6 + k]
+        followers = {hand.joint_names[i] for i, *_ in hand.mimic}
+        why = (" (a mimic follower: its leader's value carries it out of its own limits)"
+               if joint in followers else "")
+        raise ValueError(
+            f"{name}: {where}: joint {joint!r} (qpos index {6 + k}) = {flat[r, k]:.4f} outside its "
+            f"limits [{hand.q_lower[6 + k]:.4f}, {hand.q_upper[6 + k]:.4f}]{why}; {len(rows)} of "
+            f"{len(flat)} rows are outside the feasible set. Project q onto it with "
+            "mango_jax.hands.handmodel.project_q(hand_model(hand), q) (clipping each joint on its "
+            "own breaks the mimic coupling), or draw q with hands.kinematics.sample_q")
     return q

@@ -237,7 +237,8 @@ class HandGeometry:
     primitives in body frames; prim_points [Gh,S,3] points on each primitive's surface in its
     body frame (S = n_primitive_points, may be 0); spen_thr [K,K] per-pair self-penetration margin (0 = ignored);
     palm_point [3], approach [3] (unit) in the root body frame; q_open [Q], q_mid [Q];
-    q_lower [Q], q_upper [Q] joint limits (wrist entries unbounded); type_groups (static) the
+    q_lower [Q], q_upper [Q] joint bounds of the feasible set (hands.handmodel.feasible_bounds;
+    wrist entries unused); type_groups (static) the
     primitive indices of each geom type present, ((type, (i, ...)), ...), so the energy evaluates
     only the distance function each primitive needs.
     """
@@ -336,6 +337,12 @@ def hand_geometry(hand, cfg: SynthConfig = SynthConfig()) -> HandGeometry:
         pq, _ = _keypoints_at(model, hand, q)
         d_ref = np.minimum(d_ref, np.linalg.norm(pq[:, None] - pq[None], axis=-1))
     thr = np.where(gd >= 2, np.minimum(cfg.spen_margin, d_ref), 0.0)
+    # Joint bounds of the feasible set (a mimic leader's range shrunk so that its followers stay
+    # in their own limits): clipping into them and setting followers keeps every joint legal.
+    from mango_jax.hands.handmodel import feasible_bounds
+    f_lo, f_hi = (np.asarray(b, np.float64) for b in feasible_bounds(hand))
+    q_lo = np.concatenate([hand.q_lower[:6], np.maximum(hand.q_lower[6:], f_lo[6:])])
+    q_hi = np.concatenate([hand.q_upper[:6], np.minimum(hand.q_upper[6:], f_hi[6:])])
     f32 = lambda a: jnp.asarray(a, jnp.float32)
     return HandGeometry(candidates=jnp.asarray(cand, jnp.int32),
                         cand_body=jnp.asarray(kp_body[cand], jnp.int32), geom_body=jnp.asarray(model.geom_bodyid[g], jnp.int32),
@@ -345,7 +352,7 @@ def hand_geometry(hand, cfg: SynthConfig = SynthConfig()) -> HandGeometry:
                                                           mats, cfg.n_primitive_points)),
                         spen_thr=f32(thr),
                         palm_point=f32(palm_point), approach=f32(approach), q_open=f32(q_open),
-                        q_mid=f32(q_mid), q_lower=f32(hand.q_lower), q_upper=f32(hand.q_upper),
+                        q_mid=f32(q_mid), q_lower=f32(q_lo), q_upper=f32(q_hi),
                         type_groups=tuple((int(t), tuple(np.nonzero(types == t)[0].tolist()))
                                           for t in np.unique(types)))
 
