@@ -17,6 +17,7 @@ STAGES = {
     "eval": "mango_jax.eval.cli:main",
     "results": "mango_jax.eval.cli:results_main",
     "demo": "mango_jax.demo:main",
+    "grasp": "mango_jax.grasp.cli:main",
 }
 
 
