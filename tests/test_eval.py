@@ -75,3 +75,18 @@ def test_table1_robust_columns_beside_nominal(release, tmp_path):
     assert row["robust_mean"] <= row["mean"]
     columns, rows = table1.table_rows(table1.table(tmp_path), cfg)
     assert [r[1] for r in rows[:2]] == ["c", "c, robust"] and all(len(r) == len(columns) for r in rows)
+
+
+def test_table1_robust_is_added_to_files_judged_without_it(release, tmp_path):
+    cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=2, seeds=(0,),
+                            objects_limit=1, backends=("c",), nthread=2, release=str(release),
+                            realise=RealiseConfig(steps=4))
+    table1.run(cfg, tmp_path, progress=False)
+    path = table1.result_path(tmp_path, "barrett", "cmap.test", table1.assets.split_objects("cmap.test")[0], 0)
+    before = dict(np.load(path))
+    assert "robust_c" not in before
+    stats = table1.run(dataclasses.replace(cfg, robust=True), tmp_path, progress=False)
+    assert stats["rejudged"] == 1 and stats["done"] == 0
+    after = dict(np.load(path))
+    np.testing.assert_array_equal(after["q"], before["q"])           # the grasps are not redrawn
+    assert after["robust_c"].shape == (2,) and not (after["robust_c"] & ~after["success_c"]).any()

@@ -57,6 +57,28 @@ def result_path(out: Path, hand: str, split: str, obj: str, seed: int) -> Path:
     return Path(out) / hand / split / f"{obj}_s{seed}.npz"
 
 
+def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) -> int:
+    """Add robust labels (``robust_<backend>``) to result files that lack them; returns how many."""
+    from tqdm import tqdm
+    n = 0
+    for hand, split, obj, seed in tqdm(jobs, disable=not progress, dynamic_ncols=True, desc="robust"):
+        path = result_path(out, hand, split, obj, seed)
+        with np.load(path) as z:
+            arrays = dict(z)
+        missing = [b for b in cfg.backends if f"robust_{b}" not in arrays and f"success_{b}" in arrays]
+        if not missing or str(arrays["sim_config"]) != sim_signature():
+            continue
+        for b in missing:
+            rr = sim.evaluate_robust(hand, obj, arrays["q"], backend=b, nthread=cfg.nthread or None,
+                                     prune=True)
+            arrays[f"robust_{b}"] = rr.robust
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        atomic_write(path, buf.getvalue())
+        n += 1
+    return n
+
+
 def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
     """Synthesise and judge every missing (hand, split, object, seed); returns counts and times."""
     from tqdm import tqdm
@@ -72,8 +94,10 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
     todo = [j for j in jobs if not result_path(out, *j).is_file()]
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
+    # Files judged before robust=true was asked for get their robust labels (no new synthesis).
+    rejudged = add_robust(cfg, out, [j for j in jobs if j not in todo], progress) if cfg.robust else 0
     if not todo:
-        return dict(jobs=len(jobs), done=0)
+        return dict(jobs=len(jobs), done=0, rejudged=rejudged)
     fm = field_train.load_release(cfg.release or field_train.RELEASE)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
     rcfg = dataclasses.replace(cfg.realise, field=fm.cfg.fields)
