@@ -3,14 +3,14 @@
 ``python -m mango_jax demo [--object NAME] [--hands A,B] [-n 4] [--out ROOT]``: a few grasps for two
 hands (a seen one and the zero-shot one by default) on a test object, synthesised by the released
 field model (:func:`mango_jax.api.synthesize`), judged by the simulation test's C path, and drawn one
-picture per hand with each grasp's success (``ROOT/demo/<hand>.png``, ``ROOT/demo/summary.json``).
+picture per hand with each grasp's success (``ROOT/demo/<hand>/grasps.png``, with the files of
+``mango grasp`` beside it, and ``ROOT/demo/summary.json``).
 ``demo keypoints`` draws every converted hand's keypoints at a random pose instead (no model needed).
 """
 from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
 
 import jax
@@ -63,35 +63,16 @@ def render_keypoints(out: Path, object_name: str, seed: int = 0) -> Path:
 
 
 def run_demo(out: Path, object_name: str, hand_names: list[str], n: int = 4, seed: int = 0) -> dict:
-    """Synthesise n grasps per hand on one object, judge them (C path) and draw them.
-
-    Writes ``out/<hand>.png`` per hand and ``out/summary.json``; returns the summary."""
-    from mango_jax import api, handmodel, sim
+    """:func:`mango_jax.grasp.run` for each hand on one object (C judge): ``out/<hand>/`` holds its
+    grasps.npz, scenes/, grasps.png and summary.json; ``out/summary.json`` sums them up."""
     from mango_jax.assets.fileio import atomic_write
-    from mango_jax.train import field as field_train
+    from mango_jax.grasp import pipeline
 
-    fm = field_train.load_release()
-    prims = api.load_primitives(object_name, fm.cfg.data.objects)
-    synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
-    out.mkdir(parents=True, exist_ok=True)
-    summary = dict(object=object_name, n=n, seed=seed, release=json.loads(fm.meta_json), hands={})
-    for i, name in enumerate(hand_names):
-        t = time.perf_counter()
-        hm = handmodel.hand_model(name)
-        q, _ = synth(fm, hm, prims, jax.random.fold_in(jax.random.key(seed), i), n=n)
-        q = np.asarray(jax.block_until_ready(q))
-        t_synth = time.perf_counter() - t
-        scene = sim.make_scene(name, object_name)
-        r = sim.evaluate(scene, None, q, backend="c")
-        qpos = np.concatenate([q, np.tile([0, 0, 0, 1, 0, 0, 0.0], (n, 1))], 1)
-        titles = [f"{name} #{k}: {'holds' if ok else 'fails'} ({1e3 * d:.0f} mm)"
-                  for k, (ok, d) in enumerate(zip(r.success, r.displacement))]
-        with atomic_path(out / f"{name}.png") as tmp:
-            renderer = sim.render_poses(scene, qpos, titles, tmp, cols=min(n, 4))
-        summary["hands"][name] = dict(success=r.success.tolist(), success_rate=float(r.success.mean()),
-                                      synth_s_incl_compile=round(t_synth, 2), renderer=renderer)
-        print(f"{name}: {int(r.success.sum())}/{n} grasps hold ({t_synth:.0f} s synthesis incl. "
-              f"compilation) -> {out / (name + '.png')}", flush=True)
+    summary = dict(object=object_name, n=n, seed=seed, hands={})
+    for name in hand_names:
+        s = pipeline.run(name, object_name, n, out / name, seed=seed, backend="c")
+        summary["hands"][name] = {k: s[k] for k in ("n_success", "success_rate", "times_s", "renderer")}
+        print(f"{name}: {s['n_success']}/{n} grasps hold -> {out / name / 'grasps.png'}", flush=True)
     atomic_write(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     return summary
 

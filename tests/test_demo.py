@@ -46,7 +46,9 @@ def test_same_key_same_grasps_inside_the_feasible_set(fm):
 def test_demo_synthesises_judges_and_draws(tmp_path):
     summary = demo.run_demo(tmp_path, OBJECT, ["barrett"], n=2, seed=0)
     row = summary["hands"]["barrett"]
-    assert len(row["success"]) == 2 and all(isinstance(s, bool) for s in row["success"])
-    assert row["success_rate"] == pytest.approx(np.mean(row["success"]))
-    assert (tmp_path / "barrett.png").stat().st_size > 10_000
+    with np.load(tmp_path / "barrett" / "grasps.npz") as z:
+        assert z["success"].dtype == bool and z["success"].shape == (2,)
+        assert row["n_success"] == int(z["success"].sum())
+        assert row["success_rate"] == pytest.approx(z["success"].mean())
+    assert (tmp_path / "barrett" / "grasps.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "summary.json").read_text())["object"] == OBJECT

@@ -9,7 +9,7 @@ Outputs in ``out``:
   the object's mesh frame), ``success`` [n] bool, ``displacement`` [n] (m) and ``seed``.
 * ``scenes/grasp_###.xml``: hand (visual meshes and collision primitives) + object, with keyframe
   ``grasp`` holding the grasp (``mj_resetDataKeyframe(m, d, 0)``); meshes in ``scenes/meshes``.
-* ``grasps.png``: a picture grid (object surface and hand keypoints, green = success).
+* ``grasps.png``: a picture grid of the judged scenes, each grasp titled holds/fails.
 * ``summary.json``: inputs, n, success rate, times, versions, cache paths.
 
 Caches (``$MANGO_CACHE``, else ``<out>/cache``): ``hands/<stem>-<hash>/`` a converted URDF keyed by
@@ -197,19 +197,6 @@ def root_poses(hand, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def keypoints_np(hand, q: np.ndarray) -> np.ndarray:
-    """Keypoints per grasp by MuJoCo C FK: q [n, Q] -> [n, K, 3] (object frame)."""
-    m, d = hand.mj_model, mujoco.MjData(hand.mj_model)
-    kp = hand.keypoints
-    body, local = np.asarray(kp.body), np.asarray(kp.local, np.float64)
-    out = np.zeros((len(q), len(body), 3))
-    for i, qi in enumerate(q):
-        d.qpos[:] = qi
-        mujoco.mj_kinematics(m, d)
-        out[i] = d.xpos[body] + np.einsum("kij,kj->ki", d.xmat[body].reshape(-1, 3, 3), local)
-    return out
-
-
 def write_scenes(hand, obj, q: np.ndarray, folder: Path) -> list[Path]:
     """One MJCF per grasp: the hand with its visual meshes, the object fixed at its mesh frame, a
     keyframe ``grasp`` = q[i] (the object has no joint, so the keyframe is the hand's qpos).
@@ -247,35 +234,17 @@ def write_scenes(hand, obj, q: np.ndarray, folder: Path) -> list[Path]:
     return paths
 
 
-def picture_grid(hand, obj, q: np.ndarray, success: np.ndarray, path: Path, title: str) -> Path:
-    """The first MAX_PICTURES grasps as 3D scatter plots: object surface (grey) and the hand's
-    keypoints (green: success, red: failure). q [n, Q], success [n]."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from mango_jax import objects
+def picture_grid(scene, q: np.ndarray, success: np.ndarray, displacement: np.ndarray, path: Path) -> str:
+    """The first MAX_PICTURES grasps in the judged scene (hand and object collision geometry; MuJoCo's
+    renderer where GL works), each titled with its outcome. q [n, Q], success, displacement [n]."""
+    from mango_jax import sim
     from mango_jax.assets.fileio import atomic_path
     k = min(len(q), MAX_PICTURES)
-    cols = min(k, 4)
-    rows = -(-k // cols)
-    pts, _ = objects.surface_samples(obj, 1500, seed=0)
-    kp = keypoints_np(hand, q[:k])
-    fig = plt.figure(figsize=(3.2 * cols, 3.2 * rows + 0.4))
-    for i in range(k):
-        ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
-        ax.scatter(*pts.T, s=1, c="0.6", alpha=0.4)
-        ax.scatter(*kp[i].T, s=3, c="tab:green" if success[i] else "tab:red")
-        allp = np.concatenate([pts, kp[i]])
-        mid, half = allp.mean(0), (allp.max(0) - allp.min(0)).max() / 2
-        for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid):
-            set_lim(c - half, c + half)
-        ax.set_title(f"#{i} {'success' if success[i] else 'failure'}", fontsize=8)
-        ax.set_axis_off()
-    fig.suptitle(title, fontsize=9)
+    qpos = np.concatenate([q[:k], np.tile([0, 0, 0, 1, 0, 0, 0.0], (k, 1))], 1)  # object at its origin
+    titles = [f"#{i} {'holds' if ok else 'fails'} ({1e3 * d:.0f} mm)"
+              for i, (ok, d) in enumerate(zip(success[:k], displacement[:k]))]
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, bbox_inches="tight")
-    plt.close(fig)
-    return path
+        return sim.render_poses(scene, qpos, titles, tmp, cols=min(k, 4))
 
 
 def _versions() -> dict:
@@ -341,14 +310,13 @@ def run(hand: str, obj: str, n: int, out: str | os.PathLike, fit_cfg=None, seed:
              displacement=np.asarray(res.displacement, np.float32), seed=np.int64(seed))
     atomic_write(out / "grasps.npz", buf.getvalue())
     write_scenes(h, o, q, out / "scenes")
-    picture_grid(h, o, q, success, out / "grasps.png",
-                 f"{hand_name} on {o.name}: {int(success.sum())}/{n} hold (simulation test)")
+    renderer = picture_grid(scene, q, success, np.asarray(res.displacement), out / "grasps.png")
     times["write"] = time.perf_counter() - t
     summary = dict(hand=hand_name, hand_input=hand, hand_info=hand_info, object=o.name,
                    object_input=obj, object_info=obj_info, n=n, seed=seed,
                    n_success=int(success.sum()), success_rate=float(success.mean()),
                    backend=res.backend, release=str(release or field_train.RELEASE),
-                   cache=str(cache), times_s={k: round(v, 3) for k, v in times.items()},
+                   cache=str(cache), times_s={k: round(v, 3) for k, v in times.items()}, renderer=renderer,
                    versions=_versions(),
                    outputs=dict(grasps="grasps.npz", scenes="scenes/", picture="grasps.png"))
     atomic_write(out / "summary.json", json.dumps(summary, indent=1) + "\n")
