@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from mango_jax.assets.fileio import OutputPathError, ensure_writable
 from mango_jax.assets.manifest import UPSTREAM_BASE, download
 from mango_jax.assets.resolve import AssetError
 
@@ -18,8 +19,9 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--base-url", default=None, help=f"mirror replacing {UPSTREAM_BASE}")
     args = p.parse_args(argv)
     try:
+        ensure_writable(args.out, "asset root")
         recs = download(args.out, only=args.only, base_url=args.base_url)
-    except AssetError as e:
+    except (AssetError, OutputPathError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     written = [r for r in recs if r["status"] == "written"]

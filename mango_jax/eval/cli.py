@@ -9,7 +9,7 @@ from pathlib import Path
 
 from mango_jax import assets
 from mango_jax import config as config_lib
-from mango_jax.assets.fileio import atomic_write
+from mango_jax.assets.fileio import atomic_write, ensure_writable
 from mango_jax.dataset.baseline import baseline_table
 from mango_jax.eval import records
 from mango_jax.eval import table1 as T
@@ -34,6 +34,10 @@ def main(argv: list[str] | None = None) -> int:
     args, rest = p.parse_known_args(argv)
     try:
         cfg = config_lib.apply_overrides(T.EvalConfig(), config_lib.parse_cli_overrides(rest))
+        T.validate(cfg)
+        ensure_writable(args.out, "--out folder")
+        if args.markdown:
+            ensure_writable(args.markdown, "--markdown file", is_dir=False)
         if cmd == "run":
             print(json.dumps(T.run(cfg, args.out, progress=not args.no_progress)))
         res = T.table(args.out, cfg if cmd == "run" else None)

@@ -79,16 +79,22 @@ def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) ->
     return n
 
 
+def validate(cfg: EvalConfig) -> EvalConfig:
+    """Raise ValueError on a config that cannot run (before anything is written)."""
+    for b in cfg.backends:
+        if b not in ("c", "mjx"):
+            raise ValueError(f"config backends: {b!r} is not 'c' or 'mjx'")
+    config_lib.validate_positive(cfg, ("n_per_object",))
+    return cfg
+
+
 def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
     """Synthesise and judge every missing (hand, split, object, seed); returns counts and times."""
     from tqdm import tqdm
     from mango_jax.train import field as field_train
 
     out = Path(out)
-    for b in cfg.backends:
-        if b not in ("c", "mjx"):
-            raise ValueError(f"config backends: {b!r} is not 'c' or 'mjx'")
-    config_lib.validate_positive(cfg, ("n_per_object",))
+    validate(cfg)
     jobs = [(h, s, o, seed) for h in eval_hands(cfg) for s in cfg.splits
             for o in assets.split_objects(s)[:cfg.objects_limit or None] for seed in cfg.seeds]
     todo = [j for j in jobs if not result_path(out, *j).is_file()]

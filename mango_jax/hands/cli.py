@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from mango_jax import assets
+from mango_jax.assets.fileio import OutputPathError, ensure_writable
 from mango_jax.hands.mjcf import convert, convert_all
 from mango_jax.hands.urdf import HandError
 
@@ -29,10 +30,11 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:
         if args.cmd == "convert":
-            print(convert(args.urdf, Path(args.out) if args.out else DEFAULT_OUT / Path(args.urdf).stem))
+            out = Path(args.out) if args.out else DEFAULT_OUT / Path(args.urdf).stem
+            print(convert(args.urdf, ensure_writable(out, "converted hand folder")))
         else:
-            convert_all(Path(args.out))
-    except (HandError, assets.AssetError) as e:
+            convert_all(ensure_writable(Path(args.out), "hands folder"))
+    except (HandError, assets.AssetError, OutputPathError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -4,9 +4,11 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import sys
 from pathlib import Path
 
 from mango_jax import assets
+from mango_jax.assets.fileio import OutputPathError, ensure_writable
 from mango_jax.objects.decompose import cache_dirs, decompose_all
 
 
@@ -24,6 +26,11 @@ def main(argv: list[str] | None = None) -> int:
         p.error("name objects or pass --all")
     out = args.out or cache_dirs()[1]
     logging.basicConfig(level=logging.WARNING)
-    for r in decompose_all(names, out):
-        print(json.dumps(r), flush=True)
+    try:
+        ensure_writable(out, "decomposition folder")
+        for r in decompose_all(names, out):
+            print(json.dumps(r), flush=True)
+    except (OutputPathError, ValueError, KeyError, FileNotFoundError) as e:
+        print(f"error: {e.args[0] if isinstance(e, KeyError) and e.args else e}", file=sys.stderr)
+        return 2
     return 0

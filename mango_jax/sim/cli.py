@@ -11,7 +11,7 @@ import numpy as np
 
 from mango_jax import assets
 from mango_jax import hands as hands_lib
-from mango_jax.assets.fileio import atomic_write
+from mango_jax.assets.fileio import atomic_write, ensure_writable, load_npz
 from mango_jax.sim.judge import evaluate, rollout_trajectory
 from mango_jax.sim.render import render_strip
 from mango_jax.sim.scene import make_scene
@@ -31,10 +31,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", default=None, help="write per-grasp results to this file")
     args = p.parse_args(argv)
     try:
-        with np.load(args.grasps) as z:
-            if "q" not in z:
-                raise ValueError(f"{args.grasps} has no array 'q' (keys: {list(z.keys())})")
-            q = z["q"]
+        q = load_npz(args.grasps, ("q",), "grasps file")["q"]
+        if q.ndim != 2:
+            raise ValueError(f"grasps file {args.grasps}: q has shape {q.shape}; it needs [B, Q]")
+        # outputs and the render index are checked here: a failure after the simulation loses it
+        if args.render is not None and not 0 <= args.render < len(q):
+            raise ValueError(f"--render {args.render}: {args.grasps} holds {len(q)} grasps "
+                             f"(valid: 0..{len(q) - 1})")
+        if args.json:
+            ensure_writable(args.json, "--json results file", is_dir=False)
+        if args.render is not None:
+            ensure_writable(Path(args.out) / "sim", "--render image folder")
         scene = make_scene(args.hand, args.object)
         t = time.perf_counter()
         r = evaluate(scene, None, q, backend=args.backend)

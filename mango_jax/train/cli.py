@@ -15,7 +15,7 @@ import jax
 
 from mango_jax import config as config_lib
 from mango_jax import hands
-from mango_jax.assets.fileio import atomic_write
+from mango_jax.assets.fileio import atomic_write, ensure_writable
 from mango_jax.train import field as F
 from mango_jax.train import pretrain as P
 
@@ -51,11 +51,15 @@ def pretrain_main(argv: list[str] | None = None) -> int:
         if cmd == "train":
             if len(workdirs) != 1:
                 p.error("train takes one --workdir")
-            cfg = config_lib.apply_overrides(P.PretrainConfig(), overrides)
+            cfg = P.validate(config_lib.apply_overrides(P.PretrainConfig(), overrides))
+            ensure_writable(workdirs[0], "pretrain workdir")
             print(json.dumps(config_lib.config_to_dict(cfg)), flush=True)
             summary = P.train(cfg, workdirs[0], progress=not args.no_progress)
             print(json.dumps(summary), flush=True)
         elif cmd == "evaluate":
+            for path, what in ((args.out, "--out JSON file"), (args.record, "--record file")):
+                if path:
+                    ensure_writable(path, what, is_dir=False)
             results = {}
             runs = [("release", r) for r in args.release or []] + \
                 [("workdir", w) for w in (args.workdir or ([] if args.release else workdirs))]
@@ -81,7 +85,7 @@ def pretrain_main(argv: list[str] | None = None) -> int:
         else:
             if not args.out:
                 p.error("export needs --out FILE")
-            print(P.export_release(workdirs[0], args.out))
+            print(P.export_release(workdirs[0], ensure_writable(args.out, "release file", is_dir=False)))
     except (ValueError, FileNotFoundError, hands.HandError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -106,6 +110,7 @@ def field_main(argv: list[str] | None = None) -> int:
         overrides = config_lib.parse_cli_overrides(rest)
         if cmd == "fit":
             cfg = F.validate(config_lib.apply_overrides(F.FieldTrainConfig(), overrides))
+            ensure_writable(args.workdir, "train workdir")
             print(json.dumps(config_lib.config_to_dict(cfg)), flush=True)
             print(json.dumps(F.train(cfg, args.workdir, progress=not args.no_progress)), flush=True)
         elif cmd == "evaluate":
@@ -115,7 +120,9 @@ def field_main(argv: list[str] | None = None) -> int:
             atomic_write(Path(args.workdir) / "eval.json", json.dumps(res, indent=1) + "\n")
             print(json.dumps(res, indent=1))
         else:
-            print(F.export_release(args.workdir, args.out or Path(args.workdir) / "field_model.msgpack"))
+            out = ensure_writable(args.out or Path(args.workdir) / "field_model.msgpack", "release file",
+                                  is_dir=False)
+            print(F.export_release(args.workdir, out))
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
