@@ -66,9 +66,10 @@ def is_judged(z: dict, signature: str | None = None) -> bool:
     return "success" in z and str(z.get("sim_config", "")) == (signature or sim_signature())
 
 
-def load_npz(path: Path) -> dict:
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+def load_npz(path: Path, keys: tuple[str, ...] = ()) -> dict:
+    """A candidate / grasp file as a dict; a malformed one raises an error naming it (BadFileError)."""
+    from mango_jax.assets.fileio import load_npz as load_checked
+    return load_checked(path, keys, "grasp data file")
 
 
 def synth_objects(hand, names: list[str], keys_of, paths: list[Path], synth_cfg, fn, hg,

@@ -19,6 +19,7 @@ import numpy as np
 
 from mango_jax.assets import package_data
 from mango_jax.assets.fileio import atomic_path
+from mango_jax.assets.fileio import load_npz as _load_npz_checked
 from mango_jax.gaussians.fit import Primitives
 
 COMMITTED = package_data("gaussians")    # the committed fits of the benchmark objects (read only)
@@ -63,10 +64,11 @@ def load_npz(path: str | Path) -> tuple[Primitives, dict]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path} does not exist; fit it with `python -m mango_jax gaussians fit`")
-    with np.load(path, allow_pickle=False) as z:
-        p = Primitives(*(z[k].astype(np.float32) for k in Primitives._fields))
-        info = {"name": str(z["name"]), "kind": str(z["kind"]), "has_covariance": bool(z["has_covariance"]),
-                "meta": json.loads(str(z["meta"]))}
+    z = _load_npz_checked(path, (*Primitives._fields, "name", "kind", "has_covariance", "meta"),
+                          "Gaussians file")
+    p = Primitives(*(z[k].astype(np.float32) for k in Primitives._fields))
+    info = {"name": str(z["name"]), "kind": str(z["kind"]), "has_covariance": bool(z["has_covariance"]),
+            "meta": json.loads(str(z["meta"]))}
     return check_primitives(p, str(path)), info
 
 

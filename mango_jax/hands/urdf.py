@@ -207,6 +207,10 @@ def geometry_mesh(g: Geometry) -> trimesh.Trimesh:
             raise HandError(f"mesh {g.path} does not load ({e}); replace the file") from e
         if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
             raise HandError(f"mesh {g.path} has no triangles; replace the file")
+        if not np.isfinite(np.asarray(m.vertices)).all():
+            # caught here: downstream (keypoints' cKDTree, MuJoCo) fails with no file named
+            bad = int((~np.isfinite(np.asarray(m.vertices))).any(axis=1).sum())
+            raise HandError(f"mesh {g.path} has {bad} NaN/inf vertices; fix or re-export the file")
         m = trimesh.Trimesh(np.asarray(m.vertices) * g.scale, m.faces, process=False)
     elif g.kind == "box":
         m = trimesh.creation.box(extents=g.size)
