@@ -102,6 +102,32 @@ def object_path(name: str, root: Path | None = None) -> Path:
     return path
 
 
+def check_split_hands(names, split: str, use: str) -> list[str]:
+    """``names`` checked against the benchmark's hands: a name no split holds is an unknown hand
+    (a typo, listed with the known ones), one outside ``split`` is refused with ``use`` (why)."""
+    table = load_splits().get("hands", {})
+    known = sorted({h for v in table.values() if isinstance(v, list) for h in v})
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ValueError(f"unknown hand(s) {unknown}; known: {', '.join(known)}")
+    allowed = split_hands(split)
+    bad = [n for n in names if n not in allowed]
+    if bad:
+        raise ValueError(f"hands {bad} are not in the benchmark split hands.{split} ({allowed}); {use}")
+    return list(names)
+
+
+def check_object_names(names) -> list[str]:
+    """Raise ValueError naming any object that no benchmark split holds, and how to list them."""
+    known = set(all_objects())
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise ValueError(f"unknown object(s) {bad}; objects are named dataset+name, e.g. "
+                         f"{sorted(known)[0]!r}; list them with `python -c \"import mango_jax.assets "
+                         "as a; print(*a.all_objects(), sep=chr(10))\"`")
+    return list(names)
+
+
 def split_hands(split: str) -> list[str]:
     """Hand names of a ``hands`` entry of the benchmark split file (``seen``, ``unseen``)."""
     table = load_splits().get("hands", {})

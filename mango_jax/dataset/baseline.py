@@ -111,7 +111,7 @@ def baseline_table(cache: Path = DEFAULT_ROOT / "baseline", hand_names=None,
     out, sig = {}, sim_signature()
     for hn in hand_names or seen_hands():
         for split in splits:
-            files = sorted((cache / hn / split).glob("*.json"))
+            files = sorted(f for f in (cache / hn / split).glob("*.json") if not f.name.startswith("."))
             if not files:
                 continue
             rs = [r for r in (json.loads(f.read_text()) for f in files)

@@ -19,14 +19,23 @@ import json
 import sys
 from pathlib import Path
 
+from mango_jax import assets
 from mango_jax import config as config_lib
+from mango_jax.assets.fileio import OutputPathError, ensure_writable
 from mango_jax.dataset.baseline import BaselineConfig, run_baseline
 from mango_jax.dataset.grasps import (DEFAULT_ROOT, GRASPS_DIR, TEST_SPLITS, TRAIN_SPLIT, DataConfig,
-                                      make_data)
+                                      check_training_inputs, make_data)
 from mango_jax.dataset.priors import PriorConfig, make_priors
 from mango_jax.dataset.report import write_report
 
 CONFIGS = {"data": DataConfig, "priors": PriorConfig, "baseline": BaselineConfig}
+# fields that must be > 0, checked before anything is written (a 0 batch fails deep in JAX)
+POSITIVE = {
+    "data": ("n_candidates", "max_rounds", "min_per_pair", "max_per_pair", "objects_per_call",
+             "synth.n_iter", "synth.n_contacts", "synth.decay_every", "synth.step_size", "synth.grid_res", "synth.n_sdf_samples"),
+    "priors": ("near_dist", "n_surface_points"),
+    "baseline": ("n_per_object", "synth.n_iter", "synth.n_contacts", "synth.decay_every", "synth.step_size", "synth.grid_res", "synth.n_sdf_samples"),
+}
 
 
 def _config(cls, overrides: dict[str, str]):
@@ -35,6 +44,7 @@ def _config(cls, overrides: dict[str, str]):
     if "synth.n_iter" in overrides and "synth.decay_every" not in overrides:
         cfg = dataclasses.replace(cfg, synth=dataclasses.replace(
             cfg.synth, decay_every=max(1, cfg.synth.n_iter // 100)))
+    config_lib.validate_positive(cfg, POSITIVE[next(k for k, c in CONFIGS.items() if c is cls)])
     return cfg
 
 
@@ -87,6 +97,34 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _check_names(a) -> None:
+    """Unknown hands and objects fail before any work (a misspelt object used to exit 0)."""
+    from mango_jax.assets.resolve import check_object_names
+    check_object_names(getattr(a, "objects", None) or [])
+    hands = getattr(a, "hands", None)
+    if hands and a.cmd in ("data", "priors"):
+        check_training_inputs(hands, [])
+    elif hands:
+        known = set(assets.split_hands("seen")) | set(assets.split_hands("unseen"))
+        bad = [h for h in hands if h not in known]
+        if bad:
+            raise ValueError(f"unknown hand(s) {bad}; known: {', '.join(sorted(known))}")
+
+
+def _outputs(a, out: Path) -> list[tuple[Path, str, bool]]:
+    """(path, what, is_dir) of every output of command ``a.cmd``."""
+    if a.cmd == "data":
+        return [(Path(a.grasps or out / "grasps"), "grasp set folder", True),
+                (Path(a.candidates or out / "candidates"), "candidates folder", True)]
+    if a.cmd == "priors":
+        return [(Path(a.priors or out / "priors"), "priors folder", True),
+                (Path(a.figures or out / "figures"), "figures folder", True)]
+    if a.cmd == "baseline":
+        return [(Path(a.cache or out / "baseline"), "baseline cache", True),
+                (Path(a.candidates or out / "candidates" / "baseline"), "candidates folder", True)]
+    return [(Path(a.report or out / "graspdata.md"), "report file", False)]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = parser()
     a, rest = p.parse_known_args(argv)
@@ -99,6 +137,9 @@ def main(argv: list[str] | None = None) -> int:
         p.error(str(e))
     out = Path(a.out)
     try:
+        _check_names(a)
+        for path, what, is_dir in _outputs(a, out):
+            ensure_writable(path, what, is_dir)
         if cfg is not None:
             print("config:", json.dumps(config_lib.config_to_dict(cfg)), flush=True)
         if a.cmd == "data":
@@ -116,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
             print(write_report(Path(a.report or out / "graspdata.md"), Path(a.grasps),
                                Path(a.cache or out / "baseline")))
     except (ValueError, KeyError, FileNotFoundError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        # a KeyError's str() is its quoted key: show its message instead
+        print(f"error: {e.args[0] if isinstance(e, KeyError) and e.args else e}", file=sys.stderr)
         return 2
     return 0

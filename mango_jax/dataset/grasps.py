@@ -53,12 +53,10 @@ def seen_hands() -> list[str]:
 
 def check_training_inputs(hands: list[str], objects: list[str]):
     """Raise ValueError if a hand is an unseen one or an object belongs to a test split."""
-    splits = assets.load_splits()
-    unseen = set(splits["hands"]["unseen"])
-    bad = [h for h in hands if h in unseen]
-    if bad:
-        raise ValueError(f"hands {bad} are unseen hands: they are never used for training data "
-                         "or priors; pass seen hands only")
+    from mango_jax.assets.resolve import check_object_names, check_split_hands
+    check_split_hands(hands, "seen", "unseen hands are never used for training data or priors; "
+                      "pass seen hands only")
+    check_object_names(objects)
     test = {o for s in TEST_SPLITS for o in assets.split_objects(s)}
     bad = [o for o in objects if o in test]
     if bad:
@@ -266,13 +264,14 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
 def load_grasps(hand: str, out: Path = GRASPS_DIR) -> dict:
     """All stored grasps of a hand: dict(q [N,Q], object [N] names, penetration [N] (m, the
     simulation test's deepest hand-object penetration at q)) and per-pair stats."""
-    files = sorted((Path(out) / hand).glob("*.npz"))
+    # final files only: a hidden ".name.XXXXXXXX.npz" is the temp file of a killed write
+    files = sorted(f for f in (Path(out) / hand).glob("*.npz") if not f.name.startswith("."))
     if not files:
         raise FileNotFoundError(f"no grasps of hand {hand!r} under {out}; run "
                                 "`python -m mango_jax data data`")
     qs, objs, pen, stats = [], [], [], []
     for f in files:
-        z = np.load(f)
+        z = load_npz(f, ("q", "penetration", "object", "stats"))
         qs.append(z["q"])
         pen.append(z["penetration"])
         objs += [str(z["object"])] * len(z["q"])

@@ -26,7 +26,7 @@ import numpy as np
 
 from mango_jax import assets
 from mango_jax import config as config_lib
-from mango_jax.assets.fileio import atomic_write
+from mango_jax.assets.fileio import atomic_write, ensure_writable, remove_stale_temps
 from mango_jax.gaussians.io import COMMITTED
 
 DEFAULT_OUT = assets.DEFAULT_OUT / "gaussians"
@@ -57,7 +57,10 @@ def cmd_fit(args) -> int:
     if not targets:
         raise SystemExit("fit: give object names / mesh paths, or --all for the 87 benchmark objects")
     cfg = _config(args)
-    out = Path(args.out)
+    out = ensure_writable(Path(args.out), "Gaussians output folder")
+    for d in (out, *(out / v for v in VARIANTS)):
+        remove_stale_temps(d)   # left by a job killed mid-write; this run owns the folder
+    want = json.loads(json.dumps(cfgmod.to_dict(cfg)))
     print(f"gaussians fit: {len(targets)} objects -> {out}; preset={args.preset} "
           f"devices={jax.devices()}", flush=True)
     todo, stale, loaded = [], 0, {}
@@ -68,7 +71,14 @@ def cmd_fit(args) -> int:
         if done and not args.force:
             # a mesh that changed since its fit (new repair, edited file) is refit, not skipped;
             # one that no longer loads goes to the fit loop, which reports it
-            recorded = io.load_npz(out / f"{stem}.npz")[1]["meta"].get("mesh_sha256")
+            meta = io.load_npz(out / f"{stem}.npz")[1]["meta"]
+            recorded = meta.get("mesh_sha256")
+            if meta.get("config") != want:
+                # keeping a fit made under other settings would mix configs in one folder
+                diff = sorted(k for k in set(want) | set(meta.get("config") or {})
+                              if want.get(k) != (meta.get("config") or {}).get(k))
+                raise ValueError(f"{out / (stem + '.npz')} was fitted with a different config "
+                                 f"(differs in {diff}); pass --force to refit it, or a new --out")
             try:
                 loaded[t] = load_mesh(t)
             except (ValueError, KeyError, FileNotFoundError):
@@ -114,7 +124,10 @@ def cmd_fit(args) -> int:
 def _load_all(out: Path):
     from mango_jax.gaussians import io
     rows = []
-    for f in sorted(out.glob("*.npz")):
+    if not out.is_dir():
+        raise FileNotFoundError(f"no Gaussians folder {out}; run `python -m mango_jax gaussians fit`")
+    # final files only: a hidden ".name.XXXXXXXX.npz" is a temp file of a killed write
+    for f in sorted(p for p in out.glob("*.npz") if not p.name.startswith(".")):
         p, info = io.load_npz(f)
         entry = {"stem": f.stem, "name": info["name"], "gaussians": p, "meta": info["meta"]}
         for v in VARIANTS:
@@ -135,6 +148,9 @@ def cmd_quality(args) -> int:
     from mango_jax.gaussians.mesh import load_mesh
 
     out = Path(args.fits)
+    for path, what in ((args.json, "--json file"), (args.markdown, "--markdown file")):
+        if path:
+            ensure_writable(path, what, is_dir=False)
     rows = _load_all(out)
     if not rows:
         raise SystemExit(f"quality: no fitted objects in {out}; run `python -m mango_jax gaussians fit` first")
@@ -176,6 +192,7 @@ def cmd_sheet(args) -> int:
     import matplotlib.pyplot as plt
     from mango_jax.gaussians import quality
 
+    ensure_writable(args.png, "--png file", is_dir=False)
     rows = _load_all(Path(args.fits))
     if args.limit:
         rows = rows[:args.limit]
@@ -229,4 +246,8 @@ def main(argv: list[str] | None = None) -> int:
             _config(args)    # checked before anything is written
     except ValueError as e:
         ap.error(str(e))
-    return {"fit": cmd_fit, "quality": cmd_quality, "sheet": cmd_sheet}[args.cmd](args)
+    try:
+        return {"fit": cmd_fit, "quality": cmd_quality, "sheet": cmd_sheet}[args.cmd](args)
+    except (ValueError, FileNotFoundError) as e:   # OutputPathError, BadFileError included
+        print(f"error: {e}", file=sys.stderr)
+        return 2

@@ -149,8 +149,22 @@ def tiny_config() -> FitConfig:
 
 def override(cfg, updates: dict):
     """Return ``cfg`` with dotted-key ``updates`` applied (typed values, or strings parsed by the
-    field's type); an unknown key raises ValueError listing the valid ones (mango_jax.config)."""
-    return apply_overrides(cfg, updates)
+    field's type); an unknown key raises ValueError listing the valid ones (mango_jax.config);
+    the result is validated."""
+    return validate(apply_overrides(cfg, updates))
+
+
+def validate(cfg: FitConfig) -> FitConfig:
+    """Raise ValueError on a config that cannot fit (checked before anything is written)."""
+    from mango_jax.config import validate_positive
+    validate_positive(cfg, ("render.size", "render.n_views", "render.tile", "render.tile_k",
+                            "render.views_per_step", "render.fov_deg", "densify.iters",
+                            "densify.capacity", "densify.init_points", "select.budget",
+                            "refine.iters", "refine.n_samples"))
+    if cfg.render.size % cfg.render.tile:
+        raise ValueError(f"config render.tile={cfg.render.tile} must divide render.size="
+                         f"{cfg.render.size}")
+    return cfg
 
 
 def to_dict(cfg) -> dict:

@@ -24,7 +24,6 @@ import functools
 import json
 import math
 import os
-import signal
 import sys
 import time
 from pathlib import Path
@@ -45,7 +44,8 @@ from mango_jax.hands import handmodel
 from mango_jax.nets.field_net import FieldNet, FieldNetConfig
 from mango_jax.nets.robot_encoder import RobotEncoder
 from mango_jax.train import pretrain
-from mango_jax.train.runs import check_resumable, checkpoint_manager, restore_latest
+from mango_jax.train.runs import (Interrupt, check_resumable, checkpoint_manager, restore_latest,
+                                 truncate_metrics)
 
 RELEASE = assets.package_data("field_model.msgpack")   # read only
 ENCODERS = {"full": "robot_encoder.msgpack", "nokin": "robot_encoder_nokin.msgpack"}
@@ -126,13 +126,10 @@ class FieldData:
 
 
 def load_data(cfg: FieldTrainConfig) -> FieldData:
-    names = list(cfg.train_hands) or assets.split_hands(cfg.hands_split)
-    allowed = assets.split_hands(cfg.hands_split)
-    bad = [n for n in names if n not in allowed]
-    if bad:
-        raise ValueError(f"train_hands {bad} are not in hands.{cfg.hands_split} ({allowed}); unseen "
-                         "hands are never trained on")
-    objects = list(cfg.train_objects) or assets.split_objects(fd.TRAIN_SPLIT)
+    from mango_jax.assets.resolve import check_object_names, check_split_hands
+    names = check_split_hands(list(cfg.train_hands) or assets.split_hands(cfg.hands_split),
+                              cfg.hands_split, "unseen hands are never trained on")
+    objects = check_object_names(list(cfg.train_objects) or assets.split_objects(fd.TRAIN_SPLIT))
     prims = fd.load_primitives(objects, cfg.data.objects)
     hms = [handmodel.hand_model(n) for n in names]
     grasps = [fd.load_hand_grasps(hm, objects, cfg.data) for hm in hms]
@@ -303,30 +300,6 @@ def init_state(key: jax.Array, cfg: FieldTrainConfig, data: FieldData, steps: in
                       opt_state=make_optimizer(cfg, steps).init(params))
 
 
-class _Interrupt:
-    """SIGINT sets a flag the loop checks, so Ctrl-C ends with a checkpoint, not a traceback."""
-
-    def __init__(self):
-        self.hit = False
-
-    def __enter__(self):
-        try:
-            self._old = signal.signal(signal.SIGINT, self._on)
-        except ValueError:        # not the main thread: leave SIGINT alone
-            self._old = None
-        return self
-
-    def _on(self, *_):
-        if self.hit:
-            raise KeyboardInterrupt
-        self.hit = True
-        print("\ninterrupt: saving a checkpoint (press Ctrl-C again to abort)", file=sys.stderr)
-
-    def __exit__(self, *exc):
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-
-
 def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = True) -> dict:
     """Train (or resume) the field model until ``cfg.epochs``; returns a summary dict."""
     import orbax.checkpoint as ocp
@@ -349,6 +322,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
         state = restore_latest(mngr, state)
     state = _replicate(state, mesh)
     start = int(state.step)
+    truncate_metrics(workdir / "metrics.jsonl", start)
     mcfg = model_config(cfg)
     n_par = sum(x.size for x in jax.tree_util.tree_leaves(state.params))
     print(f"train: workdir {workdir.resolve()} | hands {[h.name for h in data.hands]} | "
@@ -363,7 +337,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
     t_clock = s_clock = None
     stopped = None
     bar = tqdm(total=steps, initial=start, disable=not progress, dynamic_ncols=True, desc="train")
-    with _Interrupt() as intr:
+    with Interrupt() as intr:
         for s in range(start, steps):
             h = s % n_h
             ks = jax.random.fold_in(k_data, s)

@@ -45,7 +45,8 @@ from mango_jax.dataset.pairs import HandArrays, HandSampler, PairBatch, make_sam
 from mango_jax.nets.robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame,
                                           RobotEncoder, kin_loss, match_ranks, morph_loss,
                                           param_count)
-from mango_jax.train.runs import check_resumable, checkpoint_manager, restore_latest
+from mango_jax.train.runs import (Interrupt, check_resumable, checkpoint_manager, restore_latest,
+                                 truncate_metrics)
 
 __all__ = [
     "PretrainConfig", "PairBatch", "TrainState", "HandSampler", "apply_overrides", "config_to_dict",
@@ -97,15 +98,21 @@ def config_from_dict(d: dict, cls=PretrainConfig):
     return _config.config_from_dict(d, cls)
 
 
+def validate(cfg: PretrainConfig) -> PretrainConfig:
+    """Raise ValueError on a config that cannot train, before anything is written (a batch of 0
+    fails deep in JAX; 0 or negative steps would exit 0 having done nothing)."""
+    _config.validate_positive(cfg, ("batch_size", "steps", "lr", "log_every", "ckpt_every",
+                                    "keep_checkpoints", "tau", "encoder.k"))
+    if cfg.eval_pairs < 1:
+        raise ValueError(f"config eval_pairs must be > 0, got {cfg.eval_pairs}")
+    return cfg
+
+
 def training_hands(cfg: PretrainConfig) -> list[str]:
     """The hands this config trains on; refuses any hand outside the split (e.g. unseen ones)."""
-    allowed = split_hands(cfg.split)
-    names = list(cfg.train_hands) or allowed
-    bad = [n for n in names if n not in allowed]
-    if bad:
-        raise ValueError(f"train_hands {bad} are not in the benchmark split hands.{cfg.split} "
-                         f"({allowed}); unseen hands must never be used for pretraining")
-    return names
+    from mango_jax.assets.resolve import check_split_hands
+    return check_split_hands(list(cfg.train_hands) or split_hands(cfg.split), cfg.split,
+                             "unseen hands must never be used for pretraining")
 
 
 # ------------------------------------------------------------------------------------ model
@@ -232,6 +239,7 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
     import orbax.checkpoint as ocp
     from tqdm import tqdm
 
+    validate(cfg)
     workdir = Path(workdir)
     names = training_hands(cfg)
     check_resumable(workdir, cfg, _RESUMABLE)
@@ -252,6 +260,7 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
     start = int(state.step)
     step_fn = make_train_step(cfg)
     log_path = workdir / "metrics.jsonl"
+    truncate_metrics(log_path, start)
     print(f"pretrain: workdir {workdir.resolve()} | hands {names} | devices {jax.devices()} | "
           f"params {param_count(state.params['encoder'])} encoder + "
           f"{param_count(state.params['decoder'])} decoder | "
@@ -259,41 +268,42 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
           flush=True)
 
     acc, n_acc, last, t_mark, s_mark = None, 0, {}, None, start
-    t_start, stopped = time.perf_counter(), False
+    t_start, stopped = time.perf_counter(), None
     t_first = None
     bar = tqdm(total=cfg.steps, initial=start, disable=not progress, dynamic_ncols=True,
                desc="pretrain" + (" (no_kin)" if cfg.no_kin else ""))
-    for s in range(start, cfg.steps):
-        batch = samplers[s % len(samplers)](jax.random.fold_in(k_data, s))
-        state, m = step_fn(state, batch)
-        acc = m if acc is None else jax.tree_util.tree_map(jnp.add, acc, m)
-        n_acc += 1
-        done = s + 1
-        if t_mark is None and done - start >= min(len(samplers), cfg.steps - start):
-            # Every hand's sampler and the step have compiled: start the clock here.
-            jax.block_until_ready(state.step)
-            t_mark = t_first = time.perf_counter()
-            s_mark = s_first = done
-        if done % cfg.log_every == 0 or done == cfg.steps:
-            last = {k: v / n_acc for k, v in _to_host(acc).items()}
-            now = time.perf_counter()
-            if t_mark is not None and done > s_mark:
-                last["steps_per_s"] = (done - s_mark) / max(now - t_mark, 1e-9)
-                t_mark, s_mark = now, done
-            acc, n_acc = None, 0
-            last["step"] = done
-            with open(log_path, "a") as f:
-                f.write(json.dumps(last) + "\n")
-            bar.set_postfix({k: f"{last[k]:.4g}" for k in
-                             ("loss", "l_morph", "l_kin", "top1", "recon_mm", "steps_per_s")
-                             if k in last})
-        out_of_time = cfg.time_limit_s > 0 and time.perf_counter() - t_start > cfg.time_limit_s
-        if done % cfg.ckpt_every == 0 or done == cfg.steps or out_of_time:
-            mngr.save(done, args=ocp.args.StandardSave(state), force=True)
-        bar.update(1)
-        if out_of_time:
-            stopped = True
-            break
+    with Interrupt() as intr:   # Ctrl-C saves a checkpoint at the current step, then returns
+        for s in range(start, cfg.steps):
+            batch = samplers[s % len(samplers)](jax.random.fold_in(k_data, s))
+            state, m = step_fn(state, batch)
+            acc = m if acc is None else jax.tree_util.tree_map(jnp.add, acc, m)
+            n_acc += 1
+            done = s + 1
+            if t_mark is None and done - start >= min(len(samplers), cfg.steps - start):
+                # Every hand's sampler and the step have compiled: start the clock here.
+                jax.block_until_ready(state.step)
+                t_mark = t_first = time.perf_counter()
+                s_mark = s_first = done
+            if done % cfg.log_every == 0 or done == cfg.steps:
+                last = {k: v / n_acc for k, v in _to_host(acc).items()}
+                now = time.perf_counter()
+                if t_mark is not None and done > s_mark:
+                    last["steps_per_s"] = (done - s_mark) / max(now - t_mark, 1e-9)
+                    t_mark, s_mark = now, done
+                acc, n_acc = None, 0
+                last["step"] = done
+                with open(log_path, "a") as f:
+                    f.write(json.dumps(last) + "\n")
+                bar.set_postfix({k: f"{last[k]:.4g}" for k in
+                                 ("loss", "l_morph", "l_kin", "top1", "recon_mm", "steps_per_s")
+                                 if k in last})
+            out_of_time = cfg.time_limit_s > 0 and time.perf_counter() - t_start > cfg.time_limit_s
+            if done % cfg.ckpt_every == 0 or done == cfg.steps or out_of_time or intr.hit:
+                mngr.save(done, args=ocp.args.StandardSave(state), force=True)
+            bar.update(1)
+            if out_of_time or intr.hit:
+                stopped = "time_limit" if out_of_time else "interrupt"
+                break
     bar.close()
     mngr.wait_until_finished()
     summary = dict(last)
@@ -302,7 +312,8 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
         summary["train_steps_per_s"] = (int(state.step) - s_first) / (time.perf_counter() - t_first)
     summary["step"] = int(state.step)
     summary["resumed_from"] = start if resumed else None
-    summary["stopped_by_time_limit"] = stopped
+    summary["stopped_by_time_limit"] = stopped == "time_limit"
+    summary["stopped"] = stopped
     summary["wall_s"] = time.perf_counter() - t_start
     mngr.close()
     return summary

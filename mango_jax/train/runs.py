@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -42,3 +43,51 @@ def restore_latest(mngr, target):
             print(f"checkpoint {step} could not be restored ({type(e).__name__}: {e}); "
                   "trying an older one", file=sys.stderr)
     raise ValueError(f"no checkpoint under {mngr.directory} could be restored; remove it to start over")
+
+
+class Interrupt:
+    """SIGINT sets a flag the loop checks, so Ctrl-C ends with a checkpoint, not a traceback."""
+
+    def __init__(self):
+        self.hit = False
+
+    def __enter__(self):
+        try:
+            self._old = signal.signal(signal.SIGINT, self._on)
+        except ValueError:        # not the main thread: leave SIGINT alone
+            self._old = None
+        return self
+
+    def _on(self, *_):
+        if self.hit:
+            raise KeyboardInterrupt
+        self.hit = True
+        print("\ninterrupt: saving a checkpoint (press Ctrl-C again to abort)", file=sys.stderr)
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+
+
+def truncate_metrics(path: Path, step: int) -> int:
+    """Drop the rows of ``metrics.jsonl`` logged after ``step`` (the restored checkpoint): a run
+    killed between a log row and the next checkpoint redoes those steps, and would otherwise log
+    them twice. A torn last line (killed mid-write) is dropped too. Returns the rows dropped."""
+    path = Path(path)
+    if not path.is_file():
+        return 0
+    keep, dropped = [], 0
+    for line in path.read_text().splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            dropped += 1
+            continue
+        if row.get("step", 0) > step:
+            dropped += 1
+        else:
+            keep.append(line)
+    if dropped:
+        from mango_jax.assets.fileio import atomic_write
+        atomic_write(path, "".join(k + "\n" for k in keep))
+    return dropped
