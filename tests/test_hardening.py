@@ -1,0 +1,243 @@
+"""Bad inputs get one clear error before any work, over the CLIs (issue 22): unwritable outputs,
+malformed files, invalid config values, unknown names, stale temp files, resumes. Every bad file
+is made by the test itself."""
+import json
+import os
+import stat
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mango_jax import assets, cli
+from mango_jax.assets import fileio
+import handgen
+
+FIXTURE_GRASPS = Path(__file__).parent / "fixtures" / "sim_hold_barrett_cube_medium.npz"
+OBJ = "contactdb+cube_small"
+
+
+def _run(argv: list[str]) -> int:
+    try:
+        return cli.main(argv)
+    except SystemExit as e:
+        return e.code if isinstance(e.code, int) else 2
+
+
+@pytest.fixture
+def unwritable(tmp_path):
+    """A folder path no one can write into: under a read-only folder, or (root ignores modes)
+    under a regular file."""
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(stat.S_IRUSR | stat.S_IXUSR | stat.S_IRGRP | stat.S_IXGRP | stat.S_IROTH | stat.S_IXOTH)
+    if os.access(ro, os.W_OK):            # root: chmod does not stop writes
+        blocker = tmp_path / "a_file"
+        blocker.write_text("not a folder")
+        target = blocker / "out"
+    else:
+        target = ro / "out"
+    yield target
+    ro.chmod(0o755)
+
+
+def _cases(tmp_path: Path, bad: Path):
+    urdf = handgen.three_finger_hand(tmp_path / "hand", mesh_ext="obj")
+    train_obj = assets.split_objects("cmap.train")[0]
+    return {
+        "assets download": ["assets", "download", "--out", str(bad)],
+        "hands convert": ["hands", "convert", str(urdf), "--out", str(bad)],
+        "objects decompose": ["objects", "decompose", OBJ, "--out", str(bad)],
+        "sim --json": ["sim", "--hand", "barrett", "--object", "contactdb+cube_medium",
+                       "--grasps", str(FIXTURE_GRASPS), "--json", str(bad / "r.json")],
+        "sim --render": ["sim", "--hand", "barrett", "--object", "contactdb+cube_medium",
+                         "--grasps", str(FIXTURE_GRASPS), "--render", "0", "--out", str(bad)],
+        "pretrain --workdir": ["pretrain", "train", "--workdir", str(bad)],
+        "train --workdir": ["train", "--workdir", str(bad)],
+        "gaussians fit": ["gaussians", "fit", OBJ, "--out", str(bad), "--preset", "cpu"],
+        "gaussians quality": ["gaussians", "quality", "--json", str(bad / "q.json")],
+        "gaussians sheet": ["gaussians", "sheet", "--png", str(bad / "s.png")],
+        "eval --out": ["eval", "run", "--out", str(bad)],
+        "data data": ["data", "data", "--hands", "barrett", "--objects", train_obj, "--out", str(bad)],
+        "data report": ["data", "report", "--report", str(bad / "r.md")],
+    }
+
+
+CASES = ["assets download", "hands convert", "objects decompose", "sim --json", "sim --render",
+         "pretrain --workdir", "train --workdir", "gaussians fit", "gaussians quality",
+         "gaussians sheet", "eval --out", "data data", "data report"]
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_unwritable_output_fails_first_naming_the_path(case, tmp_path, unwritable, capsys):
+    argv = _cases(tmp_path, unwritable)[case]
+    assert _run(argv) != 0
+    err = capsys.readouterr().err
+    assert "cannot write" in err and str(unwritable) in err, err
+    assert "Traceback" not in err
+
+
+def test_missing_output_parents_are_created(tmp_path):
+    deep = tmp_path / "a" / "b" / "c.json"
+    assert fileio.ensure_writable(deep, "results", is_dir=False) == deep
+    assert deep.parent.is_dir() and not deep.exists()
+    assert not list(deep.parent.iterdir())           # the write probe is gone
+
+
+def test_render_index_beyond_the_batch_fails_before_simulating(capsys):
+    assert _run(["sim", "--hand", "barrett", "--object", "contactdb+cube_medium",
+                 "--grasps", str(FIXTURE_GRASPS), "--render", "5"]) == 2
+    assert "--render 5" in capsys.readouterr().err and "holds 1 grasps"
+
+
+# ---------------------------------------------------------------------------- malformed files
+
+def _bad_npz(tmp_path: Path, kind: str) -> Path:
+    p = tmp_path / f"{kind}.npz"
+    if kind == "text":
+        p.write_text("q = [0, 0, 0]\n")
+    elif kind == "npy":
+        with open(p, "wb") as f:
+            np.save(f, np.zeros((2, 14)))
+    else:
+        np.savez(p, not_q=np.zeros(3))
+    return p
+
+
+@pytest.mark.parametrize("kind, says", [("text", "not a readable .npz"), ("npy", "single array"),
+                                        ("missing", "lacks the array")])
+def test_sim_grasps_file_malformed(kind, says, tmp_path, capsys):
+    p = _bad_npz(tmp_path, kind)
+    assert _run(["sim", "--hand", "barrett", "--object", OBJ, "--grasps", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert says in err and str(p) in err and "allow_pickle" not in err, err
+
+
+@pytest.mark.parametrize("kind", ["text", "npy", "missing"])
+def test_gaussians_and_dataset_npz_malformed(kind, tmp_path):
+    from mango_jax import gaussians
+    from mango_jax.dataset import candidates
+    p = _bad_npz(tmp_path, kind)
+    for load in (gaussians.load_npz, candidates.load_npz):
+        with pytest.raises(fileio.BadFileError) as e:
+            load(p) if load is gaussians.load_npz else load(p, ("q",))
+        assert str(p) in str(e.value) and "allow_pickle" not in str(e.value)
+    assert isinstance(e.value, ValueError)   # old `except ValueError` clauses still catch it
+
+
+def test_gaussians_quality_on_a_malformed_fit_names_it(tmp_path, capsys):
+    p = _bad_npz(tmp_path, "text")
+    assert _run(["gaussians", "quality", "--fits", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert str(p) in err and "Traceback" not in err
+
+
+def _nan_obj(path: Path):
+    import trimesh
+    box = trimesh.creation.box((0.05, 0.05, 0.05))
+    box.export(path)
+    lines = path.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("v "))
+    lines[first] = "v nan 0.0 0.0"
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_nan_vertex_in_a_hand_mesh(tmp_path, capsys):
+    urdf = handgen.three_finger_hand(tmp_path / "hand", mesh_ext="obj")
+    _nan_obj(tmp_path / "hand" / "meshes" / "palm.obj")
+    assert _run(["hands", "convert", str(urdf), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "palm.obj" in err and "NaN" in err and "Traceback" not in err
+
+
+def test_nan_vertex_in_an_object_mesh(tmp_path, capsys):
+    mesh = tmp_path / "nanbox.obj"
+    _nan_obj(mesh)
+    assert _run(["objects", "decompose", str(mesh), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "nanbox.obj" in err and "NaN" in err
+
+
+# ---------------------------------------------------------------------------- config values
+
+@pytest.mark.parametrize("argv, says", [
+    (["pretrain", "train", "--config.batch_size=0"], "batch_size must be > 0"),
+    (["pretrain", "train", "--config.steps=-5"], "steps must be > 0"),
+    (["train", "--config.epochs=-1"], "epochs must be > 0"),
+    (["data", "data", "--config.n_candidates=0"], "n_candidates must be > 0"),
+    (["data", "baseline", "--config.n_per_object=0"], "n_per_object must be > 0"),
+    (["eval", "run", "--config.n_per_object=0"], "n_per_object must be > 0"),
+    (["gaussians", "fit", OBJ, "--config.select.budget=0"], "select.budget must be > 0"),
+])
+def test_invalid_config_values_write_nothing(argv, says, tmp_path, capsys):
+    out = tmp_path / "out"
+    flag = ["--workdir", str(out)] if argv[0] in ("pretrain", "train") else ["--out", str(out)]
+    assert _run(argv + flag) == 2
+    assert says in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_pretrain_batch_zero_then_a_valid_rerun_in_the_same_workdir(tmp_path, capsys):
+    work = str(tmp_path / "run")
+    tiny = ["--config.encoder.k=8", "--config.encoder.widths=16,16,32", "--config.encoder.dim=32",
+            "--config.decoder.hidden=64,32", "--config.train_hands=barrett", "--config.steps=2",
+            "--config.log_every=1", "--config.ckpt_every=2", "--no-progress"]
+    assert _run(["pretrain", "train", "--workdir", work, *tiny, "--config.batch_size=0"]) == 2
+    assert _run(["pretrain", "train", "--workdir", work, *tiny, "--config.batch_size=2"]) == 0
+    rows = [json.loads(r) for r in open(Path(work) / "metrics.jsonl")]
+    assert [r["step"] for r in rows] == [1, 2]
+
+
+# ---------------------------------------------------------------------------- names
+
+def test_unknown_object_and_hand_named_with_the_fix(tmp_path, capsys):
+    out = ["--out", str(tmp_path / "o")]
+    assert _run(["data", "data", "--hands", "barrett", "--objects", "ycb+nope", *out]) == 2
+    err = capsys.readouterr().err
+    assert "unknown object(s) ['ycb+nope']" in err and "all_objects" in err and "'ycb+nope'\n" not in err
+    assert _run(["data", "data", "--hands", "barett", *out]) == 2
+    err = capsys.readouterr().err
+    assert "unknown hand(s) ['barett']; known:" in err and "barrett" in err and "unseen" not in err
+    assert _run(["pretrain", "train", "--workdir", str(tmp_path / "w"),
+                 "--config.train_hands=barett"]) == 2
+    assert "unknown hand(s) ['barett']" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+# ---------------------------------------------------------------------------- stops and resumes
+
+def test_stale_temp_files_are_removed_and_ignored(tmp_path):
+    from mango_jax.gaussians import cli as gcli
+    from mango_jax.gaussians.io import COMMITTED
+    name = "contactdb+cube_large.npz"
+    (tmp_path / name).write_bytes((COMMITTED / name).read_bytes())
+    (tmp_path / f".{name}.k3j_9xq2.npz").write_bytes(b"PK\x03\x04 torn")   # a killed write
+    rows = gcli._load_all(tmp_path)
+    assert [r["stem"] for r in rows] == ["contactdb+cube_large"]
+    assert fileio.remove_stale_temps(tmp_path) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
+
+
+def test_gaussian_fit_resumed_with_another_config_refuses(tmp_path, capsys):
+    from mango_jax.gaussians.io import COMMITTED
+    stem = "contactdb+cube_large"
+    for rel in (f"{stem}.npz", f"{stem}.ply", f"mesh_fitted/{stem}.npz", f"point_cloud/{stem}.npz"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_bytes((COMMITTED / rel).read_bytes())
+    before = (tmp_path / f"{stem}.npz").read_bytes()
+    # the committed fits use the cpu preset; resuming this folder with the gpu one must not
+    # report them as done
+    assert _run(["gaussians", "fit", stem, "--out", str(tmp_path), "--preset", "gpu"]) == 2
+    err = capsys.readouterr().err
+    assert "different config" in err and "--force" in err
+    assert (tmp_path / f"{stem}.npz").read_bytes() == before
+
+
+def test_metrics_rows_after_the_restored_step_are_dropped(tmp_path):
+    from mango_jax.train.runs import truncate_metrics
+    p = tmp_path / "metrics.jsonl"
+    p.write_text("".join(json.dumps({"step": s, "loss": 1.0 / s}) + "\n" for s in (5, 10, 15))
+                 + '{"step": 20, "lo')                       # torn by a kill mid-write
+    assert truncate_metrics(p, 10) == 2
+    assert [json.loads(r)["step"] for r in p.read_text().splitlines()] == [5, 10]
+    assert truncate_metrics(p, 10) == 0
