@@ -241,3 +241,71 @@ def test_metrics_rows_after_the_restored_step_are_dropped(tmp_path):
     assert truncate_metrics(p, 10) == 2
     assert [json.loads(r)["step"] for r in p.read_text().splitlines()] == [5, 10]
     assert truncate_metrics(p, 10) == 0
+
+
+# ---------------------------------------------------------------------------- field-model kill/resume
+
+def _field_cfg():
+    import dataclasses
+    from test_field_model import TINY
+    return dataclasses.replace(TINY, epochs=6 * 2 / 284, log_every=2, ckpt_every=3)  # 6 steps
+
+
+def _rows(work: Path) -> dict:
+    rows = [json.loads(r) for r in open(work / "metrics.jsonl")]
+    steps = [r["step"] for r in rows]
+    assert len(steps) == len(set(steps)), f"metrics rows repeated: {steps}"
+    return {r["step"]: r["l_reg"] for r in rows}
+
+
+@pytest.fixture(scope="module")
+def field_full(tmp_path_factory):
+    from mango_jax.train import field as T
+    work = tmp_path_factory.mktemp("field") / "full"
+    assert T.train(_field_cfg(), work, progress=False)["step"] == 6
+    return _rows(work)
+
+
+def test_field_sigint_saves_and_resumes_losing_nothing(tmp_path, monkeypatch, field_full):
+    import signal
+    from mango_jax.train import field as T
+    step, calls = T.train_step, []
+
+    def interrupted_step(*a, **k):   # Ctrl-C arrives during step 2 (the real signal path)
+        calls.append(1)
+        if len(calls) == 2:
+            signal.raise_signal(signal.SIGINT)
+        return step(*a, **k)
+
+    monkeypatch.setattr(T, "train_step", interrupted_step)
+    work = tmp_path / "run"
+    part = T.train(_field_cfg(), work, progress=False)
+    assert part["stopped"] == "interrupt" and part["step"] == 2   # checkpointed at the stop
+    monkeypatch.setattr(T, "train_step", step)
+    rest = T.train(_field_cfg(), work, progress=False)
+    assert rest["resumed_from"] == 2 and rest["step"] == 6
+    got = _rows(work)
+    assert sorted(got) == sorted(field_full)
+    for s in (4, 6):
+        assert got[s] == pytest.approx(field_full[s], rel=1e-5)
+
+
+@pytest.mark.parametrize("damage", ["killed_before_save", "corrupted"])
+def test_field_resume_after_a_kill_or_a_damaged_checkpoint(damage, tmp_path, field_full, capsys):
+    import shutil
+    from mango_jax.train import field as T
+    work = tmp_path / "run"
+    T.train(_field_cfg(), work, progress=False)          # logs 2, 4, 6; checkpoints 3, 6
+    last = work / "checkpoints" / "6"
+    assert last.is_dir()
+    if damage == "killed_before_save":   # the loop logs step 6, then a kill comes before its save
+        shutil.rmtree(last)
+    else:                                # a torn write: every file of the newest step garbled
+        for f in (p for p in last.rglob("*") if p.is_file()):
+            f.write_bytes(b"\x00garbage")
+    rest = T.train(_field_cfg(), work, progress=False)
+    assert rest["resumed_from"] == 3 and rest["step"] == 6
+    if damage == "corrupted":
+        assert "checkpoint 6 could not be restored" in capsys.readouterr().err
+    got = _rows(work)                     # step 6's row is not repeated
+    assert got[6] == pytest.approx(field_full[6], rel=1e-5)

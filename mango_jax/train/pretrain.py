@@ -335,7 +335,9 @@ def load_checkpoint(workdir: str | os.PathLike, step: int | None = None) -> tupl
         raise FileNotFoundError(f"no checkpoint under {workdir / 'checkpoints'}; train first")
     n_kp = hands.load_hand(training_hands(cfg)[0]).keypoints.body.shape[0]
     target = init_state(jax.random.key(0), cfg, int(n_kp))
-    state = mngr.restore(step, args=ocp.args.StandardRestore(target))
+    # the latest: fall back past a damaged step, as training does; a named step: exactly it
+    state = (restore_latest(mngr, target) if step == mngr.latest_step() else
+             mngr.restore(step, args=ocp.args.StandardRestore(target)))
     mngr.close()
     return cfg, state.params, int(state.step)
 

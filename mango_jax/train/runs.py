@@ -35,13 +35,30 @@ def check_resumable(workdir: Path, cfg, resumable: set[str]) -> None:
 def restore_latest(mngr, target):
     """The newest checkpoint that restores into ``target``'s structure; a damaged one is skipped
     with a message. Raises ValueError when none restores."""
+    import shutil
+
     import orbax.checkpoint as ocp
+    damaged = []
     for step in sorted(mngr.all_steps(), reverse=True):
         try:
-            return mngr.restore(step, args=ocp.args.StandardRestore(target))
+            state = mngr.restore(step, args=ocp.args.StandardRestore(target))
         except Exception as e:  # noqa: BLE001 - orbax raises many types for a damaged step
             print(f"checkpoint {step} could not be restored ({type(e).__name__}: {e}); "
                   "trying an older one", file=sys.stderr)
+            damaged.append(step)
+            continue
+        # a damaged step left in place would block the resumed run's save of that step
+        # (StepAlreadyExistsError): move it aside, kept for inspection
+        ckpt = Path(mngr.directory)
+        for d in damaged:
+            aside = ckpt.parent / "checkpoints.damaged" / str(d)
+            shutil.rmtree(aside, ignore_errors=True)
+            aside.parent.mkdir(parents=True, exist_ok=True)
+            shutil.move(str(ckpt / str(d)), aside)
+            print(f"moved damaged checkpoint {d} to {aside}", file=sys.stderr)
+        if damaged:
+            mngr.reload()
+        return state
     raise ValueError(f"no checkpoint under {mngr.directory} could be restored; remove it to start over")
 
 
