@@ -309,3 +309,35 @@ def test_field_resume_after_a_kill_or_a_damaged_checkpoint(damage, tmp_path, fie
         assert "checkpoint 6 could not be restored" in capsys.readouterr().err
     got = _rows(work)                     # step 6's row is not repeated
     assert got[6] == pytest.approx(field_full[6], rel=1e-5)
+
+
+def test_pretrain_sigint_saves_a_checkpoint_and_resumes(tmp_path, monkeypatch):
+    import signal
+    import jax
+    from test_pretrain import TINY
+    from mango_jax.train import pretrain as P
+    cfg = P.apply_overrides(TINY, ["steps=6", "log_every=1", "ckpt_every=100"])  # no periodic save
+    make = P.make_train_step
+
+    def make_interrupted(c):          # Ctrl-C arrives during step 3
+        fn, calls = make(c), []
+
+        def step(*a):
+            calls.append(1)
+            if len(calls) == 3:
+                signal.raise_signal(signal.SIGINT)
+            return fn(*a)
+        return step
+
+    monkeypatch.setattr(P, "make_train_step", make_interrupted)
+    part = P.train(cfg, tmp_path / "a", progress=False)
+    assert part["stopped"] == "interrupt" and part["step"] == 3
+    monkeypatch.setattr(P, "make_train_step", make)
+    assert P.train(cfg, tmp_path / "a", progress=False)["resumed_from"] == 3
+    P.train(cfg, tmp_path / "b", progress=False)
+    (_, pa, sa), (_, pb, _) = P.load_checkpoint(tmp_path / "a"), P.load_checkpoint(tmp_path / "b")
+    assert sa == 6
+    for x, y in zip(jax.tree_util.tree_leaves(pa), jax.tree_util.tree_leaves(pb)):
+        np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
+    steps = [json.loads(r)["step"] for r in open(tmp_path / "a" / "metrics.jsonl")]
+    assert steps == [1, 2, 3, 4, 5, 6]
