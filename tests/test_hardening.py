@@ -341,3 +341,21 @@ def test_pretrain_sigint_saves_a_checkpoint_and_resumes(tmp_path, monkeypatch):
         np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
     steps = [json.loads(r)["step"] for r in open(tmp_path / "a" / "metrics.jsonl")]
     assert steps == [1, 2, 3, 4, 5, 6]
+
+
+@pytest.mark.parametrize("argv", [
+    ["sim", "--hand", "barrett", "--object", "ycb+nope", "--grasps", str(FIXTURE_GRASPS)],
+    ["sim", "--hand", "barrett", "--object", "nope", "--grasps", str(FIXTURE_GRASPS)],
+    ["objects", "decompose", "ycb+nope", "--out", "{tmp}/o"],
+])
+def test_unknown_object_is_a_message_not_a_quoted_key(argv, tmp_path, capsys):
+    assert _run([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert "error: unknown object" in err or "error: object 'nope'" in err, err
+    assert "all_objects" in err and 'error: "' not in err
+
+
+def test_eval_unknown_hand_fails_before_any_work(tmp_path, capsys):
+    assert _run(["eval", "run", "--config.hands=barett", "--out", str(tmp_path / "e")]) == 2
+    assert "unknown hand(s) ['barett']; known:" in capsys.readouterr().err
+    assert not (tmp_path / "e").exists()

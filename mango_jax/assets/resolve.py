@@ -88,16 +88,29 @@ def all_objects() -> list[str]:
     return list(seen)
 
 
+class UnknownObjectError(KeyError):
+    """An object name no split holds. A KeyError (callers catch it as one) whose str() is its
+    message, not the quoted repr KeyError gives."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+LIST_OBJECTS = "python -c \"import mango_jax.assets as a; print(*a.all_objects(), sep=chr(10))\""
+
+
 def object_path(name: str, root: Path | None = None) -> Path:
     """Mesh path of a benchmark object ``dataset+name``. Raises AssetError naming the fix."""
     dataset, sep, obj = name.partition("+")
     if not sep or not dataset or not obj:
-        raise KeyError(f"object name {name!r} is not of the form 'dataset+name' (e.g. 'ycb+banana')")
+        raise UnknownObjectError(f"object name {name!r} is not of the form 'dataset+name' "
+                                 f"(e.g. 'ycb+banana'); list them with `{LIST_OBJECTS}`")
     root = root or asset_root()
     path = root / "objects" / dataset / obj / f"{obj}.ply"
     if not path.is_file():
         if name not in all_objects():
-            raise KeyError(f"unknown object {name!r}; benchmark objects are listed in {SPLITS_PATH}")
+            raise UnknownObjectError(f"unknown object {name!r}; benchmark objects are listed in "
+                                     f"{SPLITS_PATH}; list them with `{LIST_OBJECTS}`")
         raise AssetError(f"object mesh {path} is missing; {_FIX}")
     return path
 
@@ -123,8 +136,7 @@ def check_object_names(names) -> list[str]:
     bad = [n for n in names if n not in known]
     if bad:
         raise ValueError(f"unknown object(s) {bad}; objects are named dataset+name, e.g. "
-                         f"{sorted(known)[0]!r}; list them with `python -c \"import mango_jax.assets "
-                         "as a; print(*a.all_objects(), sep=chr(10))\"`")
+                         f"{sorted(known)[0]!r}; list them with `{LIST_OBJECTS}`")
     return list(names)
 
 

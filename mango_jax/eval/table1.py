@@ -85,6 +85,10 @@ def validate(cfg: EvalConfig) -> EvalConfig:
         if b not in ("c", "mjx"):
             raise ValueError(f"config backends: {b!r} is not 'c' or 'mjx'")
     config_lib.validate_positive(cfg, ("n_per_object",))
+    known = set(assets.split_hands("seen")) | set(assets.split_hands("unseen"))
+    bad = [h for h in cfg.hands if h not in known]
+    if bad:   # before any work: a misspelt hand used to fail on its first job
+        raise ValueError(f"config hands: unknown hand(s) {bad}; known: {', '.join(sorted(known))}")
     return cfg
 
 

@@ -54,8 +54,10 @@ def _resolve(name_or_path: str | os.PathLike) -> tuple[str, Path]:
         return path.stem, path
     if "+" in text:
         return text, assets.object_path(text)  # KeyError / AssetError name the fix
-    raise KeyError(f"object {text!r} is neither a mesh file ({'/'.join(_MESH_SUFFIXES)}) "
-                   "nor a benchmark name 'dataset+name' (e.g. 'ycb+banana')")
+    from mango_jax.assets.resolve import LIST_OBJECTS, UnknownObjectError
+    raise UnknownObjectError(f"object {text!r} is neither a mesh file ({'/'.join(_MESH_SUFFIXES)}) "
+                             f"nor a benchmark name 'dataset+name' (e.g. 'ycb+banana'); list them "
+                             f"with `{LIST_OBJECTS}`")
 
 
 def mesh_sha256(mesh: trimesh.Trimesh) -> str:
