@@ -88,18 +88,56 @@ def all_objects() -> list[str]:
     return list(seen)
 
 
+class UnknownObjectError(KeyError):
+    """An object name no split holds. A KeyError (callers catch it as one) whose str() is its
+    message, not the quoted repr KeyError gives."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+LIST_OBJECTS = "python -c \"import mango_jax.assets as a; print(*a.all_objects(), sep=chr(10))\""
+
+
 def object_path(name: str, root: Path | None = None) -> Path:
     """Mesh path of a benchmark object ``dataset+name``. Raises AssetError naming the fix."""
     dataset, sep, obj = name.partition("+")
     if not sep or not dataset or not obj:
-        raise KeyError(f"object name {name!r} is not of the form 'dataset+name' (e.g. 'ycb+banana')")
+        raise UnknownObjectError(f"object name {name!r} is not of the form 'dataset+name' "
+                                 f"(e.g. 'ycb+banana'); list them with `{LIST_OBJECTS}`")
     root = root or asset_root()
     path = root / "objects" / dataset / obj / f"{obj}.ply"
     if not path.is_file():
         if name not in all_objects():
-            raise KeyError(f"unknown object {name!r}; benchmark objects are listed in {SPLITS_PATH}")
+            raise UnknownObjectError(f"unknown object {name!r}; benchmark objects are listed in "
+                                     f"{SPLITS_PATH}; list them with `{LIST_OBJECTS}`")
         raise AssetError(f"object mesh {path} is missing; {_FIX}")
     return path
+
+
+def check_split_hands(names, split: str, use: str) -> list[str]:
+    """``names`` checked against the benchmark's hands: a name no split holds is an unknown hand
+    (a typo, listed with the known ones), one outside ``split`` is refused with ``use`` (why)."""
+    table = load_splits().get("hands", {})
+    known = sorted({h for v in table.values() if isinstance(v, list) for h in v})
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ValueError(f"unknown hand(s) {unknown}; known: {', '.join(known)}")
+    allowed = split_hands(split)
+    bad = [n for n in names if n not in allowed]
+    if bad:
+        raise ValueError(f"hands {bad} are not in the benchmark split hands.{split} ({allowed}); {use}")
+    return list(names)
+
+
+def check_object_names(names) -> list[str]:
+    """Raise ValueError naming any object that no benchmark split holds, and how to list them."""
+    known = set(all_objects())
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise ValueError(f"unknown object(s) {bad}; objects are named dataset+name, e.g. "
+                         f"{sorted(known)[0]!r}; list them with `{LIST_OBJECTS}`")
+    return list(names)
 
 
 def split_hands(split: str) -> list[str]:
