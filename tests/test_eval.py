@@ -30,13 +30,15 @@ def test_synthesize_compiles_once_per_hand_and_respects_limits(release):
     hm = handmodel.hand_model("barrett")
     cfg = RealiseConfig(steps=4)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
+    # jax.jit of the same function shares one cache across wrappers: count this test's entries only.
+    before = synth._cache_size()
     qs = []
     for obj in ("contactdb+cube_medium", "ycb+banana"):      # two test objects, one compilation
         q, m_hat = synth(fm, hm, api.load_primitives(obj), jax.random.key(0), n=3, cfg=cfg)
         qs.append(np.asarray(q))
         assert q.shape == (3, hm.nq) and m_hat.shape == (3, hm.n_keypoints, 256)
         assert np.all(np.asarray(m_hat) >= 0)
-    assert synth._cache_size() == 1
+    assert synth._cache_size() - before == 1
     hand = hands.load_hand("barrett")
     for q in qs:
         hands.check_q(hand, q)                                # joints inside their limits
