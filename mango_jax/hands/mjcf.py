@@ -298,8 +298,9 @@ def build_spec(tree: Tree, mjcf_dir: Path, cfg: ConvertConfig = ConvertConfig())
         collision={n: dict(kind=p.kind, mean_dist_mm=round(p.mean_dist_mm, 3),
                            p95_dist_mm=round(p.p95_dist_mm, 3)) for n, p in fits.items()},
         repairs=repairs,
-        converted_meshes=converted,
     )
+    if converted:   # only hands with meshes MuJoCo cannot read (committed hands stay byte-identical)
+        meta["converted_meshes"] = converted
     return spec, meta
 
 
