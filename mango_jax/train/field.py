@@ -45,7 +45,7 @@ from mango_jax.nets.field_net import FieldNet, FieldNetConfig
 from mango_jax.nets.robot_encoder import RobotEncoder
 from mango_jax.train import pretrain
 from mango_jax.train.runs import (Interrupt, check_resumable, checkpoint_manager, restore_latest,
-                                 truncate_metrics)
+                                 save_or_stop, truncate_metrics)
 
 RELEASE = assets.package_data("field_model.msgpack")   # read only
 ENCODERS = {"full": "robot_encoder.msgpack", "nokin": "robot_encoder_nokin.msgpack"}
@@ -368,12 +368,11 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
             if record is not None:
                 with open(log_path, "a") as f:
                     f.write(json.dumps(record) + "\n")
-            out_of_time = cfg.time_limit_s > 0 and time.perf_counter() - t_start > cfg.time_limit_s
-            if done % cfg.ckpt_every == 0 or done == steps or out_of_time or intr.hit:
-                mngr.save(done, args=ocp.args.StandardSave(jax.device_get(state)), force=True)
+            stop = save_or_stop(mngr, jax.device_get(state), done, steps, cfg.ckpt_every, t_start,
+                                cfg.time_limit_s, intr.hit)
             bar.update(1)
-            if out_of_time or intr.hit:
-                stopped = "time_limit" if out_of_time else "interrupt"
+            if stop:
+                stopped = stop
                 break
     bar.close()
     mngr.wait_until_finished()

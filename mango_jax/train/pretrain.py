@@ -46,7 +46,7 @@ from mango_jax.nets.robot_encoder import (DecoderConfig, EncoderConfig, FkDecode
                                           RobotEncoder, kin_loss, match_ranks, morph_loss,
                                           param_count)
 from mango_jax.train.runs import (Interrupt, check_resumable, checkpoint_manager, restore_latest,
-                                 truncate_metrics)
+                                 save_or_stop, truncate_metrics)
 
 __all__ = [
     "PretrainConfig", "PairBatch", "TrainState", "HandSampler", "apply_overrides", "config_to_dict",
@@ -297,12 +297,11 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
                 bar.set_postfix({k: f"{last[k]:.4g}" for k in
                                  ("loss", "l_morph", "l_kin", "top1", "recon_mm", "steps_per_s")
                                  if k in last})
-            out_of_time = cfg.time_limit_s > 0 and time.perf_counter() - t_start > cfg.time_limit_s
-            if done % cfg.ckpt_every == 0 or done == cfg.steps or out_of_time or intr.hit:
-                mngr.save(done, args=ocp.args.StandardSave(state), force=True)
+            stop = save_or_stop(mngr, state, done, cfg.steps, cfg.ckpt_every, t_start,
+                                cfg.time_limit_s, intr.hit)
             bar.update(1)
-            if out_of_time or intr.hit:
-                stopped = "time_limit" if out_of_time else "interrupt"
+            if stop:
+                stopped = stop
                 break
     bar.close()
     mngr.wait_until_finished()
