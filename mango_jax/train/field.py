@@ -368,8 +368,8 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
             if record is not None:
                 with open(log_path, "a") as f:
                     f.write(json.dumps(record) + "\n")
-            stop = save_or_stop(mngr, jax.device_get(state), done, steps, cfg.ckpt_every, t_start,
-                                cfg.time_limit_s, intr.hit)
+            stop = save_or_stop(mngr, state, done, steps, cfg.ckpt_every, t_start,
+                                cfg.time_limit_s, intr.hit, to_host=True)
             bar.update(1)
             if stop:
                 stopped = stop

@@ -111,13 +111,15 @@ def truncate_metrics(path: Path, step: int) -> int:
 
 
 def save_or_stop(mngr, state, done: int, total: int, every: int, t_start: float, time_limit_s: float,
-                 interrupted: bool) -> str | None:
+                 interrupted: bool, to_host: bool = False) -> str | None:
     """Checkpoint every ``every`` steps, at the last step and before a stop; returns why the loop
-    must stop ("time_limit", "interrupt") or None. ``state`` as it is to be saved (host or device)."""
+    must stop ("time_limit", "interrupt") or None. to_host: copy the state to the host first (only
+    when it is saved: a copy every step would stall the device)."""
     import time
 
+    import jax
     import orbax.checkpoint as ocp
     out_of_time = time_limit_s > 0 and time.perf_counter() - t_start > time_limit_s
     if done % every == 0 or done == total or out_of_time or interrupted:
-        mngr.save(done, args=ocp.args.StandardSave(state), force=True)
+        mngr.save(done, args=ocp.args.StandardSave(jax.device_get(state) if to_host else state), force=True)
     return "time_limit" if out_of_time else "interrupt" if interrupted else None
