@@ -43,11 +43,12 @@ def setting(variants, n_per_pair) -> str:
 
 
 def pairs(hands, objects):
+    """(hand, object, grasp file) per pair: every object of the hand, or ``objects`` in their order."""
     for h in hands:
-        for f in sorted((GRASPS / h).glob("*.npz")):
-            if objects and f.stem not in objects:
-                continue
-            yield h, f.stem, f
+        files = {f.stem: f for f in sorted((GRASPS / h).glob("*.npz"))}
+        for o in (objects or list(files)):
+            if o in files:
+                yield h, o, files[o]
 
 
 def judge_pair(hand, obj, path, out, variants, n_per_pair, nthread, sig) -> dict | None:

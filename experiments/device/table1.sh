@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Run: run(command="TL=480 bash experiments/device/table1.sh", carry=[".whl_slim"])
+# Run: run(command="TL=480 bash experiments/device/table1.sh", carry=[".whl_slim", ".devassets"])
+# after `bash experiments/device/slim_wheels.sh` and `bash experiments/device/assets_pack.sh` here.
 # Table I with the committed field-model release (mango_jax/data/field_model.msgpack): synthesis on
 # the GPU, judged by MuJoCo C on the machine's cores and by MJX. Resumable: the eval directory
 # persists on the machine while it stays held, and every finished (hand, split, object, seed) is in
@@ -8,6 +9,7 @@
 set -uo pipefail
 [ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+source experiments/device/assets_unpack.sh   # the judge needs the meshes
 TL=${TL:-480}; ED=${ED:-/tmp/eval}
 EVAL_ARGS=${EVAL_ARGS:---config.seeds=0 --config.backends=c,mjx}
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt

@@ -3,7 +3,8 @@
 * ``data``: the training grasp set (:mod:`.grasps`): synthesise, judge and keep, resumable;
 * ``priors``: contact priors of the seen hands from their grasps (:mod:`.priors`);
 * ``baseline``: the synthesiser on the test splits, cached per object (:mod:`.baseline`);
-* ``report``: the markdown report from the grasp set and the baseline cache (:mod:`.report`).
+* ``report``: the markdown report from the grasp set and the baseline cache (:mod:`.report`);
+* ``robust``: merge the robust judge's labels into the grasp set (:mod:`.robust`, training set v2).
 
 Every output lies under ``--out`` (default ``runs/graspdata``) unless a flag names its own folder
 (``make data`` and ``make baseline`` name the committed ones). Hyperparameters are config
@@ -89,6 +90,13 @@ def parser() -> argparse.ArgumentParser:
                    help="candidate files (default OUT/candidates/baseline)")
     b.add_argument("--cache", default=None, help="per-object summaries (default OUT/baseline)")
     _run_flags(b)
+    rb = sub.add_parser("robust", help="merge robust labels (experiments/robust_judge.py --all) "
+                        "into the grasp set")
+    rb.add_argument("--judged", required=True, help="the judge's pair files (<judged>/<hand>/<object>.npz)")
+    rb.add_argument("--hands", nargs="*", default=None, help="default: the seen hands")
+    rb.add_argument("--out", **root)
+    rb.add_argument("--grasps", **grasps_in)
+    rb.add_argument("--json", default=None, help="summary written here (per hand: pairs, n, robust, pairs below 80)")
     r = sub.add_parser("report", help="write the report from the grasp set and the baseline cache")
     r.add_argument("--out", **root)
     r.add_argument("--grasps", **grasps_in)
@@ -122,6 +130,9 @@ def _outputs(a, out: Path) -> list[tuple[Path, str, bool]]:
     if a.cmd == "baseline":
         return [(Path(a.cache or out / "baseline"), "baseline cache", True),
                 (Path(a.candidates or out / "candidates" / "baseline"), "candidates folder", True)]
+    if a.cmd == "robust":
+        return [(Path(a.grasps), "grasp set folder", True)] + (
+            [(Path(a.json), "summary file", False)] if a.json else [])
     return [(Path(a.report or out / "graspdata.md"), "report file", False)]
 
 
@@ -153,10 +164,19 @@ def main(argv: list[str] | None = None) -> int:
                          Path(a.cache or out / "baseline"), a.objects_limit,
                          Path(a.candidates or out / "candidates" / "baseline"), a.objects_per_call,
                          a.nthread, a.phase)
+        elif a.cmd == "robust":
+            from mango_jax.dataset.robust import merge_robust
+            from mango_jax.dataset.grasps import seen_hands
+            summary = merge_robust(Path(a.judged), Path(a.grasps), a.hands or seen_hands())
+            text = json.dumps(summary, indent=1)
+            print(text)
+            if a.json:
+                from mango_jax.assets.fileio import atomic_write
+                atomic_write(a.json, text)
         else:
             print(write_report(Path(a.report or out / "graspdata.md"), Path(a.grasps),
                                Path(a.cache or out / "baseline")))
-    except (ValueError, KeyError, FileNotFoundError) as e:
+    except (ValueError, KeyError, FileNotFoundError, OSError) as e:
         # a KeyError's str() is its quoted key: show its message instead
         print(f"error: {e.args[0] if isinstance(e, KeyError) and e.args else e}", file=sys.stderr)
         return 2

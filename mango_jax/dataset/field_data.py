@@ -40,6 +40,9 @@ class FieldDataConfig:
     # Pairing of a sample's q0 with its grasp: "nearest" draws q0 facing the grasp's palm (the
     # network learns the grasp to realise from a given start), "uniform" independently of it.
     q0: str = "nearest"
+    # Which stored grasps: "robust" (training set v2: nominal success and every variant of
+    # sim.ROBUST_VARIANTS, `data robust` merges the labels) or "nominal" (every stored grasp).
+    grasps: str = "nominal"
     val_fraction: float = 0.05        # held out per (hand, object) pair
     split_seed: int = 0
     init: InitConfig = InitConfig()
@@ -116,6 +119,14 @@ def load_hand_grasps(hm: HandModel, objects: list[str], cfg: FieldDataConfig,
         raise ValueError(f"grasp set of {hm.name!r} holds objects outside {TRAIN_SPLIT}: {outside[:5]}")
     index = {n: i for i, n in enumerate(objects)}
     keep = np.array([n in index for n in names])
+    if cfg.grasps == "robust":
+        if z.get("robust") is None:
+            raise ValueError(f"the grasp set of {hm.name!r} has no robust labels; merge them with "
+                             "`python -m mango_jax data robust --judged DIR` or train on "
+                             "--config.data.grasps=nominal")
+        keep &= z["robust"]
+    elif cfg.grasps != "nominal":
+        raise ValueError(f"unknown data.grasps {cfg.grasps!r}; valid: robust, nominal")
     q = np.asarray(z["q"], np.float32)[keep]
     if q.shape[-1] != hm.nq:
         raise ValueError(f"grasps of {hm.name!r} have {q.shape[-1]} joints, the hand model {hm.nq}; "

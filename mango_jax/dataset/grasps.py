@@ -263,18 +263,22 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
 
 def load_grasps(hand: str, out: Path = GRASPS_DIR) -> dict:
     """All stored grasps of a hand: dict(q [N,Q], object [N] names, penetration [N] (m, the
-    simulation test's deepest hand-object penetration at q)) and per-pair stats."""
+    simulation test's deepest hand-object penetration at q), robust [N] bool or None) and
+    per-pair stats."""
     # final files only: a hidden ".name.XXXXXXXX.npz" is the temp file of a killed write
     files = sorted(f for f in (Path(out) / hand).glob("*.npz") if not f.name.startswith("."))
     if not files:
         raise FileNotFoundError(f"no grasps of hand {hand!r} under {out}; run "
                                 "`python -m mango_jax data data`")
-    qs, objs, pen, stats = [], [], [], []
+    qs, objs, pen, stats, rob = [], [], [], [], []
     for f in files:
         z = load_npz(f, ("q", "penetration", "object", "stats"))
+        rob.append(z.get("robust"))
         qs.append(z["q"])
         pen.append(z["penetration"])
         objs += [str(z["object"])] * len(z["q"])
         stats.append(json.loads(str(z["stats"])))
+    # robust [N] bool where every pair carries the robust labels (dataset.robust), else None
+    robust = None if any(r is None for r in rob) else np.concatenate(rob).astype(bool)
     return dict(q=np.concatenate(qs), object=np.asarray(objs), penetration=np.concatenate(pen),
-                stats=stats)
+                stats=stats, robust=robust)

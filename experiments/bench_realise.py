@@ -1,0 +1,63 @@
+"""Synthesis speed of the main job (field network + realisation, no simulation), issue 19 item 5.
+
+    python experiments/bench_realise.py [--hands shadowhand,allegro,barrett,sharpawave]
+        [--object ycb+mustard_bottle] [--batches 100,1000] [--repeats 3] [--out results.json]
+
+Times ``jax.jit(mango_jax.synthesize)`` with the committed release and the default RealiseConfig:
+the first call (compilation included) and then the best of ``--repeats`` calls on new keys.
+Prints one JSON line per (hand, batch): grasps/s, ms per batch, compile s, device.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import jax
+
+import mango_jax as mj
+from mango_jax.assets import fileio
+
+
+def bench(fm, hm, prims, batch: int, repeats: int) -> dict:
+    fn = jax.jit(mj.synthesize, static_argnames=("n", "cfg"))
+    t = time.perf_counter()
+    jax.block_until_ready(fn(fm, hm, prims, jax.random.key(0), n=batch))
+    compile_s = time.perf_counter() - t
+    best = float("inf")
+    for r in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(fn(fm, hm, prims, jax.random.key(1 + r), n=batch))
+        best = min(best, time.perf_counter() - t)
+    return dict(batch=batch, ms_per_batch=round(1e3 * best, 2), grasps_per_s=round(batch / best, 1),
+                first_call_s=round(compile_s, 2))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--hands", default="shadowhand,allegro,barrett,sharpawave")
+    p.add_argument("--object", default="ycb+mustard_bottle")
+    p.add_argument("--batches", default="100,1000")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--out", default=None)
+    a = p.parse_args(argv)
+    batches = [int(b) for b in a.batches.split(",") if b]
+    if a.out:
+        fileio.ensure_writable(a.out, "--out", is_dir=False)
+    fm = mj.load_field_model()
+    prims = mj.load_primitives(a.object)
+    dev = jax.devices()[0]
+    rows = []
+    for h in [h for h in a.hands.split(",") if h]:
+        hm = mj.hand_model(mj.load_hand(h))
+        for b in batches:
+            r = dict(hand=h, object=a.object, device=dev.device_kind, platform=dev.platform, **bench(fm, hm, prims, b, a.repeats))
+            print(json.dumps(r), flush=True)
+            rows.append(r)
+    if a.out:
+        fileio.atomic_write(a.out, json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
