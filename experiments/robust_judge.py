@@ -36,10 +36,13 @@ GRASPS = dataset.GRASPS_DIR
 RESULTS = ROOT / "experiments" / "results"
 
 
-def setting(variants, n_per_pair) -> str:
-    """What a pair file was judged under: the nominal signature, the variants, the subset."""
-    return json.dumps(dict(nominal=dataset.sim_signature(),
-                           variants=[repr(v) for v in variants], per_pair=n_per_pair), sort_keys=True)
+def setting(variants, n_per_pair, cascade: bool = False) -> str:
+    """What a pair file was judged under: the nominal signature, the variants, the subset (and
+    the cascade, where a grasp leaves once a variant fails it)."""
+    d = dict(nominal=dataset.sim_signature(), variants=[repr(v) for v in variants], per_pair=n_per_pair)
+    if cascade:
+        d["cascade"] = True
+    return json.dumps(d, sort_keys=True)
 
 
 def pairs(hands, objects):
@@ -51,17 +54,26 @@ def pairs(hands, objects):
                 yield h, o, files[o]
 
 
-def judge_pair(hand, obj, path, out, variants, n_per_pair, nthread, sig) -> dict | None:
+def same_labels(a: str, b: str) -> bool:
+    """Two settings give the same robust labels: same nominal test, subset and set of variants
+    (their order and the cascade change only which rollouts run)."""
+    da, db = json.loads(a), json.loads(b)
+    return all(da.get(k) == db.get(k) for k in ("nominal", "per_pair")) and \
+        sorted(da.get("variants", [])) == sorted(db.get("variants", []))
+
+
+def judge_pair(hand, obj, path, out, variants, n_per_pair, nthread, sig, cascade=False) -> dict | None:
     """Judge one pair (skipped when its file is current). Returns the pair's summary."""
     if out.is_file():
         with np.load(out) as z:
-            if str(z["setting"]) == sig:
+            if same_labels(str(z["setting"]), sig):
                 return None
     with np.load(path) as z:
         q = z["q"].astype(np.float32)
         stored = z["success"].astype(bool) if "success" in z.files else np.ones(len(q), bool)
     idx = np.arange(len(q)) if n_per_pair <= 0 else np.arange(min(n_per_pair, len(q)))
-    r = sim.evaluate_robust(hand, obj, q[idx], backend="c", variants=variants, nthread=nthread)
+    r = sim.evaluate_robust(hand, obj, q[idx], backend="c", variants=variants, nthread=nthread,
+                            prune="cascade" if cascade else False)
     with atomic_path(out) as tmp:
         np.savez_compressed(
             tmp, setting=np.array(sig), hand=np.array(hand), object=np.array(obj), index=idx,
@@ -69,7 +81,7 @@ def judge_pair(hand, obj, path, out, variants, n_per_pair, nthread, sig) -> dict
             nominal_success=r.nominal.success, nominal_displacement=r.nominal.displacement,
             nominal_diverged=r.nominal.diverged, penetration=r.nominal.penetration,
             success=r.success, displacement=np.stack([x.displacement for x in r.results]),
-            diverged=np.stack([x.diverged for x in r.results]), robust=r.robust,
+            diverged=np.stack([x.diverged for x in r.results]), robust=r.robust, evaluated=r.evaluated,
             seconds=np.array(r.seconds))
     return dict(hand=hand, object=obj, **r.summary(),
                 seconds=[round(s, 1) for s in r.seconds])
@@ -187,6 +199,9 @@ def main(argv=None) -> int:
     p.add_argument("--hands", default="shadowhand,allegro,barrett")
     p.add_argument("--objects", default="", help="comma-separated subset of objects (default: all)")
     p.add_argument("--variants", default=",".join(v.name for v in sim.ROBUST_VARIANTS))
+    p.add_argument("--cascade", action="store_true",
+                   help="drop a grasp once a variant fails it (same robust labels, fewer rollouts; "
+                        "per-variant survivors then count only the grasps each variant ran)")
     p.add_argument("--nthread", type=int, default=os.cpu_count())
     p.add_argument("--out-dir", type=Path, default=None,
                    help="pair files (default results/robust_trainset_n<N>, or _all)")
@@ -198,12 +213,12 @@ def main(argv=None) -> int:
     hands = [h for h in a.hands.split(",") if h]
     objects = [o for o in a.objects.split(",") if o]
     out_dir = a.out_dir or RESULTS / ("robust_trainset_all" if a.all else f"robust_trainset_n{n_per_pair}")
-    sig = setting(variants, n_per_pair)
+    sig = setting(variants, n_per_pair, a.cascade)
     if not a.report:
         t0 = time.perf_counter()
         for hand, obj, path in pairs(hands, objects):
             s = judge_pair(hand, obj, path, out_dir / hand / f"{obj}.npz", variants, n_per_pair,
-                           a.nthread, sig)
+                           a.nthread, sig, a.cascade)
             if s is not None:
                 print(json.dumps(s), f"[{time.perf_counter() - t0:.0f} s]", flush=True)
     per_hand = aggregate(out_dir, hands, variants, sig)

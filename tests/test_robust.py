@@ -182,6 +182,16 @@ def test_a_nominal_failure_is_never_robust(robust_c):
     assert not p.evaluated[0, -1] and p.evaluated[0, :-1].all()
     assert not p.success[0, -1] and not p.robust[-1]
     np.testing.assert_array_equal(p.success[0, :-1], r.success[r.variants.index("impratio_1"), :-1])
+    # cascade: a grasp leaves once a variant fails it; the labels stay those of the full judge
+    names = [v for v in ("impratio_1", "kp_x2") if v in r.variants]
+    c = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2,
+                            variants=variants.by_name(",".join(names)), prune="cascade")
+    full = r.nominal.success & r.success[[r.variants.index(v) for v in names]].all(0)
+    np.testing.assert_array_equal(c.robust, full)
+    first = r.nominal.success & r.success[r.variants.index(names[0])]
+    np.testing.assert_array_equal(c.evaluated[1], first)
+    with pytest.raises(ValueError, match="prune must be"):
+        sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", variants=(), prune="all")
     # a failing variant vetoes: robust under the empty set of variants is the nominal success
     e = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2, variants=())
     np.testing.assert_array_equal(e.robust, e.nominal.success)

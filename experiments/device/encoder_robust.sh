@@ -36,7 +36,7 @@ while IFS= read -r line; do
   [ -n "$line" ] || continue
   ( IFS=';'; for grp in $line; do h=${grp%% *}; o=${grp#* }
       rem=$(( END - ($(date +%s) - t0) )); [ $rem -gt 20 ] || break
-      JAX_PLATFORMS=cpu timeout $rem python3 experiments/robust_judge.py --all --hands $h --objects $o --nthread $NT >> $L/robust_$j.log 2>&1
+      JAX_PLATFORMS=cpu timeout $rem python3 experiments/robust_judge.py --all --cascade --variants impratio_1,hand_hulls,object_16hulls,kp_x2,kp_x0.5,step_2ms --hands $h --objects $o --nthread $NT >> $L/robust_$j.log 2>&1
     done ) &
   j=$((j + 1))
 done < /tmp/shares.txt
@@ -49,7 +49,7 @@ p2=$!
 wait $p1; wait $p2
 echo "encoder train wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
 tail -n 2 runs/pretrain/metrics.jsonl runs/pretrain_nokin/metrics.jsonl | cut -c1-300
-python3 -m mango_jax pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin --out $OUT/pretrain_eval.json 2>&1 | grep -v Warn | tee $L/eval.log
+python3 -m mango_jax pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin --out $OUT/pretrain_eval.json --record $OUT/encoder_v2.json 2>&1 | grep -v Warn | tee $L/eval.log
 python3 -m mango_jax pretrain export --workdir runs/pretrain --out $OUT/robot_encoder.msgpack
 python3 -m mango_jax pretrain export --workdir runs/pretrain_nokin --out $OUT/robot_encoder_nokin.msgpack
 for r in pretrain pretrain_nokin; do cp runs/$r/metrics.jsonl $L/metrics_$r.jsonl; done

@@ -21,7 +21,8 @@ class RobustResult:
     """Robust success of a batch of B grasps under V variants (``sim.variants``).
 
     nominal: the nominal test's SimResult; variants: the V variant names; results: their
-    SimResults (each over all B grasps; with ``prune`` only the nominal successes were run and
+    SimResults (each over all B grasps; with ``prune`` only the nominal successes were run, with
+    ``prune="cascade"`` only the grasps that held under the nominal and every earlier variant;
     the others read as failures); success [V, B] bool per variant; robust [B] = nominal success
     AND every variant's success; evaluated [V, B]: which grasps each variant actually ran;
     seconds: wall time of the nominal test, then of each variant (scene build + rollout).
@@ -61,13 +62,15 @@ def _pruned_result(r: SimResult, keep: np.ndarray, B: int) -> SimResult:
 
 def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
                     cfg: SimConfig = SimConfig(), nthread: int | None = None,
-                    prune: bool = False) -> RobustResult:
+                    prune: bool | str = False) -> RobustResult:
     """Robust success (``benchmark.md`` 7): the nominal test (``cfg``) and every variant of
     ``variants`` (default :data:`ROBUST_VARIANTS`) on the batch q [B, Q]; robust = success
     under all of them. hand, obj as for :func:`evaluate` (names, Hand / ObjectMesh; a Scene as
     ``hand`` is the nominal scene; obj then None for a benchmark object, else its ObjectMesh). Every variant uses the nominal closing
     directions (no variant changes what they depend on: keypoints, object surface samples).
-    prune=True runs the variants only on the nominal successes (the rest cannot be robust).
+    prune=True runs the variants only on the nominal successes (the rest cannot be robust);
+    prune="cascade" also drops a grasp once a variant fails it (same robust labels, fewer
+    rollouts; per-variant counts then cover only the grasps each variant ran, ``evaluated``).
     On MJX the data variants reuse the nominal scene's compilation; shape variants compile
     their own (one per hand each)."""
     variants = variants_lib.ROBUST_VARIANTS if variants is None else tuple(variants)
@@ -86,6 +89,8 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
     nom = evaluate(nominal_scene, None, q, backend=backend, nthread=nthread, directions=dirs)
     seconds = [time.perf_counter() - t0]
     B = len(q)
+    if prune not in (False, True, "cascade"):
+        raise ValueError(f"prune must be False, True or 'cascade', got {prune!r}")
     keep = nom.success.copy() if prune else np.ones(B, bool)
     results, evaluated = [], []
     for v in variants:
@@ -102,6 +107,8 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
                 r = _pruned_result(r, keep, B)
         results.append(r)
         evaluated.append(keep.copy())
+        if prune == "cascade":
+            keep = keep & r.success
         seconds.append(time.perf_counter() - t0)
     success = (np.stack([r.success for r in results]) if results else np.zeros((0, B), bool))
     robust = nom.success & np.all(success, 0)

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Run: run(command="END=550 bash experiments/device/field_pair.sh", carry=[".whl_slim"])
+# One device call: the field model trained twice side by side on one GPU, the paper's setting
+# (lr 1e-5) and a faster one (LR_FAST, default 1e-4), same data (the package's grasp set, robust
+# where FieldDataConfig.grasps says so), same schedule shape, same seed and the same number of
+# steps, sized by a concurrent timing run so that both end by END s; both exported. Returns
+# field_model.msgpack (the faster), field_model_paper_lr.msgpack and logs.tgz.
+set -uo pipefail
+python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+END=${END:-550}; LR_FAST=${LR_FAST:-1e-4}; ARGS=${ARGS:-}
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
+git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
+L=/tmp/logs; mkdir -p $L /tmp/runs; trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
+t0=$(date +%s)
+export XLA_PYTHON_CLIENT_MEM_FRACTION=0.4
+for k in a b; do
+  python3 -m mango_jax train --workdir /tmp/runs/ftime_$k --no-progress --config.epochs=0.25 $ARGS \
+    --config.log_every=30 --config.eval_every=100000 --config.val_max=24 > $L/field_timing_$k.log 2>&1 &
+done
+wait
+SPS=$(python3 -c "import json,sys; print(min(max(json.loads(l).get('steps_per_s', 0) for l in open(f) if l.startswith('{')) for f in sys.argv[1:]))" /tmp/runs/ftime_a/metrics.jsonl /tmp/runs/ftime_b/metrics.jsonl)
+NTRAIN=$(grep -o '[0-9]* train grasps' $L/field_timing_a.log | head -1 | cut -d' ' -f1)
+FIELD_S=$(( END - ($(date +%s) - t0) - 40 ))
+EPOCHS=$(python3 -c "print(round(min(150.0, ${SPS:-20} * ($FIELD_S - 40) * 24 / ${NTRAIN:-18935}), 2))")
+EVAL=$(python3 -c "print(max(300, int($EPOCHS * ${NTRAIN:-18935} / 24 / 8)))")
+echo "concurrent timing ${SPS} steps/s each, ${NTRAIN} train grasps, at $(( $(date +%s) - t0 )) s -> $FIELD_S s, epochs $EPOCHS" | tee -a $OUT/device.txt
+for k in paper fast; do
+  LR=$([ $k = fast ] && echo $LR_FAST || echo 1e-5)
+  python3 -m mango_jax train --workdir /tmp/runs/field_$k --no-progress --config.epochs=$EPOCHS --config.lr=$LR $ARGS \
+    --config.eval_every=$EVAL --config.ckpt_every=$EVAL --config.time_limit_s=$FIELD_S > $L/field_$k.log 2>&1 &
+done
+wait
+echo "training done at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+for k in paper fast; do
+  tail -2 $L/field_$k.log | cut -c1-600
+  cp /tmp/runs/field_$k/metrics.jsonl $L/metrics_$k.jsonl; cp /tmp/runs/field_$k/config.json $L/config_$k.json
+done
+python3 -m mango_jax train export --workdir /tmp/runs/field_fast --out $OUT/field_model.msgpack 2>&1 | tail -1
+python3 -m mango_jax train export --workdir /tmp/runs/field_paper --out $OUT/field_model_paper_lr.msgpack 2>&1 | tail -1
+echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
