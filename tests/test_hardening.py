@@ -308,39 +308,83 @@ def test_field_resume_after_a_kill_or_a_damaged_checkpoint(damage, tmp_path, fie
     if damage == "corrupted":
         assert "checkpoint 6 could not be restored" in capsys.readouterr().err
     got = _rows(work)                     # step 6's row is not repeated
-    assert got[6] == pytest.approx(field_full[6], rel=1e-5)
+    assert sorted(got) == [2, 4, 6]       # row 4 averages steps 3 and 4, as in the unbroken run
+    for s in (2, 4, 6):
+        assert got[s] == pytest.approx(field_full[s], rel=1e-5)
 
 
-def test_pretrain_sigint_saves_a_checkpoint_and_resumes(tmp_path, monkeypatch):
+def _pretrain_interrupted_at(step: int, monkeypatch):
+    """P.make_train_step patched so that Ctrl-C arrives during the given step (the real signal)."""
     import signal
-    import jax
-    from test_pretrain import TINY
     from mango_jax.train import pretrain as P
-    cfg = P.apply_overrides(TINY, ["steps=6", "log_every=1", "ckpt_every=100"])  # no periodic save
     make = P.make_train_step
 
-    def make_interrupted(c):          # Ctrl-C arrives during step 3
+    def make_interrupted(c):
         fn, calls = make(c), []
 
-        def step(*a):
+        def stepped(*a):
             calls.append(1)
-            if len(calls) == 3:
+            if len(calls) == step:
                 signal.raise_signal(signal.SIGINT)
             return fn(*a)
-        return step
-
+        return stepped
     monkeypatch.setattr(P, "make_train_step", make_interrupted)
+    return make
+
+
+def _metric_rows(work: Path) -> dict:
+    rows = [json.loads(r) for r in open(work / "metrics.jsonl")]
+    assert len(rows) == len({r["step"] for r in rows}), rows
+    return {r["step"]: (r["loss"], r["top1"]) for r in rows}
+
+
+@pytest.fixture(scope="module")
+def pretrain_full(tmp_path_factory):
+    """An unbroken 6-step pretrain run (log every 2 steps, no periodic checkpoint)."""
+    from test_pretrain import TINY
+    from mango_jax.train import pretrain as P
+    cfg = P.apply_overrides(TINY, ["steps=6", "log_every=2", "ckpt_every=100"])
+    work = tmp_path_factory.mktemp("pretrain") / "full"
+    P.train(cfg, work, progress=False)
+    return cfg, work
+
+
+def test_pretrain_sigint_saves_a_checkpoint_and_resumes(tmp_path, monkeypatch, pretrain_full):
+    import jax
+    from mango_jax.train import pretrain as P
+    cfg, full = pretrain_full
+    make = _pretrain_interrupted_at(3, monkeypatch)   # between the rows of steps 2 and 4
     part = P.train(cfg, tmp_path / "a", progress=False)
     assert part["stopped"] == "interrupt" and part["step"] == 3
+    assert [json.loads(r)["step"] for r in open(tmp_path / "a" / "metrics.jsonl")] == [2]
     monkeypatch.setattr(P, "make_train_step", make)
     assert P.train(cfg, tmp_path / "a", progress=False)["resumed_from"] == 3
-    P.train(cfg, tmp_path / "b", progress=False)
-    (_, pa, sa), (_, pb, _) = P.load_checkpoint(tmp_path / "a"), P.load_checkpoint(tmp_path / "b")
+    (_, pa, sa), (_, pb, _) = P.load_checkpoint(tmp_path / "a"), P.load_checkpoint(full)
     assert sa == 6
     for x, y in zip(jax.tree_util.tree_leaves(pa), jax.tree_util.tree_leaves(pb)):
         np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
-    steps = [json.loads(r)["step"] for r in open(tmp_path / "a" / "metrics.jsonl")]
-    assert steps == [1, 2, 3, 4, 5, 6]
+    # the row of step 4 averages steps 3 (before the stop) and 4 (after it), as the unbroken run's
+    got, want = _metric_rows(tmp_path / "a"), _metric_rows(full)
+    assert sorted(got) == [2, 4, 6]
+    for s in (2, 4, 6):
+        np.testing.assert_allclose(got[s], want[s], rtol=1e-5)
+
+
+def test_pretrain_resume_without_a_window_record_skips_the_partial_row(tmp_path, monkeypatch,
+                                                                      pretrain_full):
+    from mango_jax.train import pretrain as P
+    from mango_jax.train.runs import MetricsWindow
+    cfg, full = pretrain_full
+    make = _pretrain_interrupted_at(3, monkeypatch)
+    P.train(cfg, tmp_path / "a", progress=False)
+    rec = json.loads((tmp_path / "a" / MetricsWindow.FILE).read_text())
+    assert list(rec) == ["3"] and rec["3"]["n"] == 1 and rec["3"]["partial"] is False
+    (tmp_path / "a" / MetricsWindow.FILE).unlink()    # e.g. a checkpoint of an older version
+    monkeypatch.setattr(P, "make_train_step", make)
+    P.train(cfg, tmp_path / "a", progress=False)
+    got, want = _metric_rows(tmp_path / "a"), _metric_rows(full)
+    assert sorted(got) == [2, 6]          # row 4 would average step 4 alone: not written
+    np.testing.assert_allclose(got[6], want[6], rtol=1e-5)
 
 
 @pytest.mark.parametrize("argv", [

@@ -44,8 +44,8 @@ from mango_jax.hands import handmodel
 from mango_jax.nets.field_net import FieldNet, FieldNetConfig
 from mango_jax.nets.robot_encoder import RobotEncoder
 from mango_jax.train import pretrain
-from mango_jax.train.runs import (Interrupt, check_resumable, checkpoint_manager, restore_latest,
-                                 save_or_stop, truncate_metrics)
+from mango_jax.train.runs import (Interrupt, MetricsWindow, check_resumable, checkpoint_manager,
+                                 restore_latest, save_or_stop, truncate_metrics)
 
 RELEASE = assets.package_data("field_model.msgpack")   # read only
 ENCODERS = {"full": "robot_encoder.msgpack", "nokin": "robot_encoder_nokin.msgpack"}
@@ -333,7 +333,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
           f"({cfg.epochs:g} epochs)", flush=True)
     log_path = workdir / "metrics.jsonl"
     n_h = len(data.hands)
-    acc, n_acc, t_start = None, 0, time.perf_counter()
+    window, t_start = MetricsWindow(workdir, start, cfg.log_every), time.perf_counter()
     t_clock = s_clock = None
     stopped = None
     bar = tqdm(total=steps, initial=start, disable=not progress, dynamic_ncols=True, desc="train")
@@ -344,16 +344,13 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
             rows = train_rows(data, h, jax.random.fold_in(ks, 0), cfg.batch_size)
             batch = _shard_batch(batch_for(data, h, rows, jax.random.fold_in(ks, 1), cfg), mesh)
             state, m = train_step(state, batch, jax.random.fold_in(k_loss, s), cfg=mcfg, steps=steps)
-            acc = m if acc is None else jax.tree_util.tree_map(jnp.add, acc, m)
-            n_acc += 1
+            window.add(m)
             done = s + 1
             if t_clock is None and done - start >= min(n_h, steps - start):
                 jax.block_until_ready(state.step)   # every hand's batch and the step compiled
                 t_clock, s_clock = time.perf_counter(), done
             record = None
-            if done % cfg.log_every == 0 or done == steps:
-                record = {k: float(v) / n_acc for k, v in jax.device_get(acc).items()}
-                acc, n_acc = None, 0
+            if (done % cfg.log_every == 0 or done == steps) and (record := window.mean()):
                 record.update(step=done, epoch=done * cfg.batch_size / data.n_train,
                               lr=float(schedule(cfg, steps)(done)))
                 if t_clock is not None and done > s_clock:
@@ -369,7 +366,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
                 with open(log_path, "a") as f:
                     f.write(json.dumps(record) + "\n")
             stop = save_or_stop(mngr, state, done, steps, cfg.ckpt_every, t_start,
-                                cfg.time_limit_s, intr.hit, to_host=True)
+                                cfg.time_limit_s, intr.hit, to_host=True, window=window)
             bar.update(1)
             if stop:
                 stopped = stop

@@ -45,8 +45,8 @@ from mango_jax.dataset.pairs import HandArrays, HandSampler, PairBatch, make_sam
 from mango_jax.nets.robot_encoder import (DecoderConfig, EncoderConfig, FkDecoder, PalmFrame,
                                           RobotEncoder, kin_loss, match_ranks, morph_loss,
                                           param_count)
-from mango_jax.train.runs import (Interrupt, check_resumable, checkpoint_manager, restore_latest,
-                                 save_or_stop, truncate_metrics)
+from mango_jax.train.runs import (Interrupt, MetricsWindow, check_resumable, checkpoint_manager,
+                                 restore_latest, save_or_stop, truncate_metrics)
 
 __all__ = [
     "PretrainConfig", "PairBatch", "TrainState", "HandSampler", "apply_overrides", "config_to_dict",
@@ -224,10 +224,6 @@ def term_grad_norms(params: dict, batch: PairBatch, cfg: PretrainConfig) -> dict
 
 # ------------------------------------------------------------------------------------ loop
 
-def _to_host(metrics: dict) -> dict:
-    return {k: float(v) for k, v in jax.device_get(metrics).items()}
-
-
 def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True) -> dict:
     """Train (or resume) until ``cfg.steps``. Returns a summary dict (last metrics, timing).
 
@@ -267,7 +263,7 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
           f"{'resumed at step ' + str(start) if resumed else 'from scratch'} -> {cfg.steps}",
           flush=True)
 
-    acc, n_acc, last, t_mark, s_mark = None, 0, {}, None, start
+    window, last, t_mark, s_mark = MetricsWindow(workdir, start, cfg.log_every), {}, None, start
     t_start, stopped = time.perf_counter(), None
     t_first = None
     bar = tqdm(total=cfg.steps, initial=start, disable=not progress, dynamic_ncols=True,
@@ -276,8 +272,7 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
         for s in range(start, cfg.steps):
             batch = samplers[s % len(samplers)](jax.random.fold_in(k_data, s))
             state, m = step_fn(state, batch)
-            acc = m if acc is None else jax.tree_util.tree_map(jnp.add, acc, m)
-            n_acc += 1
+            window.add(m)
             done = s + 1
             if t_mark is None and done - start >= min(len(samplers), cfg.steps - start):
                 # Every hand's sampler and the step have compiled: start the clock here.
@@ -285,20 +280,19 @@ def train(cfg: PretrainConfig, workdir: str | os.PathLike, progress: bool = True
                 t_mark = t_first = time.perf_counter()
                 s_mark = s_first = done
             if done % cfg.log_every == 0 or done == cfg.steps:
-                last = {k: v / n_acc for k, v in _to_host(acc).items()}
-                now = time.perf_counter()
+                row, now = window.mean(), time.perf_counter()
                 if t_mark is not None and done > s_mark:
-                    last["steps_per_s"] = (done - s_mark) / max(now - t_mark, 1e-9)
-                    t_mark, s_mark = now, done
-                acc, n_acc = None, 0
-                last["step"] = done
-                with open(log_path, "a") as f:
-                    f.write(json.dumps(last) + "\n")
+                    rate, t_mark, s_mark = (done - s_mark) / max(now - t_mark, 1e-9), now, done
+                    row = row and dict(row, steps_per_s=rate)
+                if row is not None:            # None: a partial window after a resume
+                    last = dict(row, step=done)
+                    with open(log_path, "a") as f:
+                        f.write(json.dumps(last) + "\n")
                 bar.set_postfix({k: f"{last[k]:.4g}" for k in
                                  ("loss", "l_morph", "l_kin", "top1", "recon_mm", "steps_per_s")
                                  if k in last})
             stop = save_or_stop(mngr, state, done, cfg.steps, cfg.ckpt_every, t_start,
-                                cfg.time_limit_s, intr.hit)
+                                cfg.time_limit_s, intr.hit, window=window)
             bar.update(1)
             if stop:
                 stopped = stop

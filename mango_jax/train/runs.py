@@ -110,16 +110,68 @@ def truncate_metrics(path: Path, step: int) -> int:
     return dropped
 
 
+class MetricsWindow:
+    """The metrics of the steps since the last log row (sums on the device), recorded with every
+    checkpoint in ``<workdir>/metrics_window.json``, so that a run resumed between two rows logs
+    its next row over every step since the previous one, as an unbroken run does. A resume
+    without that record (a checkpoint of an older version) off the log grid marks the window
+    partial: its row is not written rather than written over fewer steps."""
+
+    FILE = "metrics_window.json"
+
+    def __init__(self, workdir: Path, start: int, log_every: int):
+        import jax.numpy as jnp
+        self.path = Path(workdir) / self.FILE
+        saved = self._read().get(str(start)) if start else None
+        if saved is None:
+            self.acc, self.n, self.partial = None, 0, start % log_every != 0
+        else:           # metrics are float32 scalars: their sums restore exactly
+            self.acc = {k: jnp.asarray(v, jnp.float32) for k, v in saved["sum"].items()} or None
+            self.n, self.partial = saved["n"], saved["partial"]
+
+    def _read(self) -> dict:
+        try:
+            return json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def add(self, m: dict) -> None:
+        import jax
+        import jax.numpy as jnp
+        self.acc = m if self.acc is None else jax.tree_util.tree_map(jnp.add, self.acc, m)
+        self.n += 1
+
+    def mean(self) -> dict | None:
+        """The window's means on the host (None for a partial window); opens a new window."""
+        import jax
+        row = None if self.partial else {k: float(v) / self.n for k, v in jax.device_get(self.acc).items()}
+        self.acc, self.n, self.partial = None, 0, False
+        return row
+
+    def save(self, step: int, keep: set[int]) -> None:
+        """Record the open window at checkpoint ``step``; records of steps not in ``keep`` go."""
+        import jax
+
+        from mango_jax.assets.fileio import atomic_write
+        rec = {s: v for s, v in self._read().items() if s.isdigit() and int(s) in keep}
+        sums = {} if self.acc is None else {k: float(v) for k, v in jax.device_get(self.acc).items()}
+        rec[str(step)] = {"n": self.n, "partial": self.partial, "sum": sums}
+        atomic_write(self.path, json.dumps(rec) + "\n")
+
+
 def save_or_stop(mngr, state, done: int, total: int, every: int, t_start: float, time_limit_s: float,
-                 interrupted: bool, to_host: bool = False) -> str | None:
+                 interrupted: bool, to_host: bool = False,
+                 window: MetricsWindow | None = None) -> str | None:
     """Checkpoint every ``every`` steps, at the last step and before a stop; returns why the loop
     must stop ("time_limit", "interrupt") or None. to_host: copy the state to the host first (only
-    when it is saved: a copy every step would stall the device)."""
+    when it is saved: a copy every step would stall the device). window: recorded with the save."""
     import time
 
     import jax
     import orbax.checkpoint as ocp
     out_of_time = time_limit_s > 0 and time.perf_counter() - t_start > time_limit_s
     if done % every == 0 or done == total or out_of_time or interrupted:
+        if window is not None:      # before the save: a checkpoint never lacks its window
+            window.save(done, set(mngr.all_steps()) | {done})
         mngr.save(done, args=ocp.args.StandardSave(jax.device_get(state) if to_host else state), force=True)
     return "time_limit" if out_of_time else "interrupt" if interrupted else None
