@@ -158,6 +158,26 @@ def test_nan_vertex_in_an_object_mesh(tmp_path, capsys):
     assert "nanbox.obj" in err and "NaN" in err
 
 
+def test_decompose_all_checks_every_mesh_before_any_coacd_run(tmp_path, monkeypatch, capsys):
+    from mango_jax.objects import cli as ocli, decompose
+    nan1, nan2 = tmp_path / "nanbox.obj", tmp_path / "nanbox2.obj"
+    _nan_obj(nan1)
+    _nan_obj(nan2)
+    runs = []
+    monkeypatch.setattr(decompose, "_run_coacd", lambda mesh, cfg: runs.append(mesh) or [])
+    monkeypatch.setattr(ocli.assets, "all_objects", lambda: [OBJ, str(nan1), "ycb+nope", str(nan2)])
+    out = tmp_path / "out"
+    assert _run(["objects", "decompose", "--all", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert runs == [] and list(out.iterdir()) == []     # CoACD never started, nothing written
+    nan = "has NaN/inf coordinates in 1 of its 8 vertices (the first: vertex 0); fix or re-export the file"
+    assert err[0] == "error: 3 of 4 objects cannot be decomposed (nothing was started); fix or leave out:"
+    assert err[1] == f"  {nan1}: object mesh {nan1} {nan}"
+    assert err[2].startswith("  ycb+nope: unknown object 'ycb+nope'; benchmark objects are listed in")
+    assert err[3] == f"  {nan2}: object mesh {nan2} {nan}"
+    assert len(err) == 4
+
+
 # ---------------------------------------------------------------------------- config values
 
 @pytest.mark.parametrize("argv, says", [

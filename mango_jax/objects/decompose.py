@@ -147,14 +147,30 @@ def convex_decomposition(obj: ObjectMesh,
     return hulls
 
 
+def load_checked(names: list[str]) -> list[ObjectMesh]:
+    """Load and check every mesh before any decomposition starts: one ValueError lists every
+    object that cannot be decomposed (unreadable, NaN vertices, flat, unknown name). Missing
+    assets (AssetError) raise at once: one fix serves them all."""
+    objs, bad = [], []
+    for name in names:
+        try:
+            objs.append(load_object(name))
+        except (ValueError, KeyError) as e:
+            bad.append(f"{name}: {e.args[0] if isinstance(e, KeyError) and e.args else e}")
+    if bad:
+        raise ValueError(f"{len(bad)} of {len(names)} objects cannot be decomposed (nothing was "
+                         "started); fix or leave out:\n  " + "\n  ".join(bad))
+    return objs
+
+
 def decompose_all(names: list[str], out: Path, cfg: DecompositionConfig = DecompositionConfig(),
                   ) -> list[dict]:
-    """Decompose ``names`` into ``out`` (skipping cached ones); returns one record per object."""
+    """Decompose ``names`` into ``out`` (skipping cached ones), after checking every mesh
+    (:func:`load_checked`); returns one record per object."""
     from tqdm import tqdm
 
     records = []
-    for name in tqdm(names, desc="convex decomposition", unit="obj"):
-        obj = load_object(name)
+    for name, obj in zip(names, tqdm(load_checked(names), desc="convex decomposition", unit="obj")):
         path = out / _cache_name(obj, cfg)
         t = time.perf_counter()
         cached = path.is_file()

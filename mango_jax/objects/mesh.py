@@ -149,8 +149,11 @@ def load_object(name_or_path: str | os.PathLike) -> ObjectMesh:
         raise ValueError(f"cannot read object mesh {path}: {e}; pass a valid PLY/STL/OBJ file") from e
     if not isinstance(raw, trimesh.Trimesh) or len(raw.faces) == 0:
         raise ValueError(f"object mesh {path} has no faces; pass a triangle mesh (PLY/STL/OBJ)")
-    if not np.isfinite(raw.vertices).all():
-        raise ValueError(f"object mesh {path} has NaN/inf vertices; fix or re-export the file")
+    bad = np.flatnonzero(~np.isfinite(raw.vertices).all(axis=1))
+    if len(bad):
+        raise ValueError(f"object mesh {path} has NaN/inf coordinates in {len(bad)} of its "
+                         f"{len(raw.vertices)} vertices (the first: vertex {bad[0]}); fix or "
+                         "re-export the file")
     mesh, repairs = repair_mesh(raw)
     if len(mesh.faces) == 0:
         raise ValueError(f"object mesh {path} has only degenerate faces; pass a real surface")
