@@ -60,12 +60,14 @@ def _cases(tmp_path: Path, bad: Path):
         "eval --out": ["eval", "run", "--out", str(bad)],
         "data data": ["data", "data", "--hands", "barrett", "--objects", train_obj, "--out", str(bad)],
         "data report": ["data", "report", "--report", str(bad / "r.md")],
+        "data priors": ["data", "priors", "--out", str(bad)],
+        "data baseline": ["data", "baseline", "--out", str(bad)],
     }
 
 
 CASES = ["assets download", "hands convert", "objects decompose", "sim --json", "sim --render",
          "pretrain --workdir", "train --workdir", "gaussians fit", "gaussians quality",
-         "gaussians sheet", "eval --out", "data data", "data report"]
+         "gaussians sheet", "eval --out", "data data", "data report", "data priors", "data baseline"]
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -82,6 +84,68 @@ def test_missing_output_parents_are_created(tmp_path):
     assert fileio.ensure_writable(deep, "results", is_dir=False) == deep
     assert deep.parent.is_dir() and not deep.exists()
     assert not list(deep.parent.iterdir())           # the write probe is gone
+
+
+# every output of data priors / data baseline: (flags, the output the error names, its path
+# below the bad one)
+DATA_OUTPUTS = [
+    (["priors", "--priors", "{bad}"], "priors folder", ""),
+    (["priors", "--figures", "{bad}"], "figures folder", ""),
+    (["priors", "--out", "{bad}"], "priors folder", "/priors"),
+    (["baseline", "--cache", "{bad}"], "baseline cache", ""),
+    (["baseline", "--candidates", "{bad}"], "candidates folder", ""),
+    (["baseline", "--out", "{bad}"], "baseline cache", "/baseline"),
+]
+
+
+def _no_data_work(monkeypatch) -> list:
+    from mango_jax.dataset import cli as dcli
+    calls = []
+    monkeypatch.setattr(dcli, "make_priors", lambda *a: calls.append(("priors", a)))
+    monkeypatch.setattr(dcli, "run_baseline", lambda *a: calls.append(("baseline", a)))
+    return calls
+
+
+@pytest.mark.parametrize("flags, what, below", DATA_OUTPUTS)
+def test_data_priors_and_baseline_output_under_a_file_fails_before_work(flags, what, below, tmp_path,
+                                                                        monkeypatch, capsys):
+    calls = _no_data_work(monkeypatch)
+    blocker = tmp_path / "a_file"                  # unwritable for root too, no chmod needed
+    blocker.write_text("not a folder")
+    bad = blocker / "out"
+    argv = ["data"] + [f.replace("{bad}", str(bad)) for f in flags]
+    assert _run(argv + ([] if "--out" in flags else ["--out", str(tmp_path / "o")])) == 2
+    assert capsys.readouterr().err == (f"error: cannot write the {what} at {bad}{below} (Not a "
+                                       f"directory); {blocker} is a file, not a folder: choose "
+                                       "another location\n")
+    assert calls == []
+
+
+def test_data_priors_and_baseline_create_missing_parents_before_work(tmp_path, monkeypatch):
+    calls = _no_data_work(monkeypatch)
+    priors, figures, cache, cand = (tmp_path / p for p in ("a/b/priors", "c/figs", "d/e/cache", "f/cand"))
+    assert _run(["data", "priors", "--priors", str(priors), "--figures", str(figures),
+                 "--out", str(tmp_path / "o")]) == 0
+    assert _run(["data", "baseline", "--cache", str(cache), "--candidates", str(cand),
+                 "--out", str(tmp_path / "o")]) == 0
+    assert [c[0] for c in calls] == ["priors", "baseline"]
+    assert calls[0][1][3:5] == (priors, figures) and (calls[1][1][5], calls[1][1][7]) == (cache, cand)
+    for d in (priors, figures, cache, cand):          # made, and the write probe is gone
+        assert d.is_dir() and list(d.iterdir()) == []
+
+
+def test_data_priors_checks_every_hands_grasps_before_the_first_prior(tmp_path, capsys):
+    grasps, out = tmp_path / "grasps", tmp_path / "o"
+    (grasps / "barrett").mkdir(parents=True)
+    np.savez(grasps / "barrett" / "contactdb+mug.npz", q=np.zeros((1, 4)))
+    (grasps / "allegro").mkdir()
+    (grasps / "allegro" / ".contactdb+mug.npz.k3j_9xq2.npz").write_bytes(b"torn")  # a temp only
+    assert _run(["data", "priors", "--hands", "barrett", "allegro", "--grasps", str(grasps),
+                 "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"error: no grasps of hand(s) ['allegro'] under {grasps}; run `python -m mango_jax data "
+        "data --hands allegro` or pass --grasps\n")
+    assert list((out / "priors").iterdir()) == []
 
 
 def test_render_index_beyond_the_batch_fails_before_simulating(capsys):

@@ -136,8 +136,16 @@ def make_priors(hand_names: list[str] | None = None, cfg: PriorConfig = PriorCon
     ``grasps_dir``: ``out/<hand>/contact_prior.npy`` and ``figures/contact_prior_<hand>.png``.
     Returns per-hand summary numbers."""
     from mango_jax import hands as hands_lib
+    hand_names = list(hand_names or seen_hands())
+    # every hand's grasps exist, before the first prior is computed
+    missing = [hn for hn in hand_names if not any(
+        not f.name.startswith(".") for f in (Path(grasps_dir) / hn).glob("*.npz"))]
+    if missing:
+        raise FileNotFoundError(f"no grasps of hand(s) {missing} under {grasps_dir}; run "
+                                f"`python -m mango_jax data data --hands {' '.join(missing)}` "
+                                "or pass --grasps")
     summary = {}
-    for hn in hand_names or seen_hands():
+    for hn in hand_names:
         hand = hands_lib.load_hand(hn)
         p = contact_prior(hand, cfg, grasps_dir)
         buf = io.BytesIO()
