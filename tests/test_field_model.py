@@ -136,7 +136,8 @@ def test_resume_after_stop_gives_the_same_losses(tmp_path):
     assert rest["resumed_from"] == 1 and rest["step"] == 6
     read = lambda p: {r["step"]: r["l_reg"] for r in map(json.loads, open(p / "metrics.jsonl"))}
     a, b = read(tmp_path / "a"), read(tmp_path / "b")
-    for s in (4, 6):
+    assert sorted(b) == [2, 4, 6]     # row 2 spans the stop: steps 1 and 2, as in the unbroken run
+    for s in (2, 4, 6):
         assert b[s] == pytest.approx(a[s], rel=1e-5)
     # A different model config refuses to resume the workdir.
     with pytest.raises(ValueError, match="different config"):

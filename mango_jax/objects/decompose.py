@@ -151,6 +151,8 @@ def load_checked(names: list[str]) -> list[ObjectMesh]:
     """Load and check every mesh before any decomposition starts: one ValueError lists every
     object that cannot be decomposed (unreadable, NaN vertices, flat, unknown name). Missing
     assets (AssetError) raise at once: one fix serves them all."""
+    if len(names) == 1:
+        return [load_object(names[0])]      # its own error, unwrapped
     objs, bad = [], []
     for name in names:
         try:
