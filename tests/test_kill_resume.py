@@ -165,7 +165,7 @@ F_STEPS, F_CKPT, F_LOG = 12, 3, 4
 
 
 @pytest.mark.skipif(not os.environ.get("MANGO_SLOW_TESTS"),
-                    reason="three field-model CLI runs take ~3 min on a CPU; set MANGO_SLOW_TESTS=1")
+                    reason="three field-model CLI runs take 3-6 min on a 2-core CPU; set MANGO_SLOW_TESTS=1")
 def test_field_sigkill_then_rerun_resumes_losing_nothing(tmp_path, env):
     full = tmp_path / "full"
     assert _run(FIELD, full, env, "full")["step"] == F_STEPS
