@@ -60,12 +60,14 @@ def _cases(tmp_path: Path, bad: Path):
         "eval --out": ["eval", "run", "--out", str(bad)],
         "data data": ["data", "data", "--hands", "barrett", "--objects", train_obj, "--out", str(bad)],
         "data report": ["data", "report", "--report", str(bad / "r.md")],
+        "data priors": ["data", "priors", "--out", str(bad)],
+        "data baseline": ["data", "baseline", "--out", str(bad)],
     }
 
 
 CASES = ["assets download", "hands convert", "objects decompose", "sim --json", "sim --render",
          "pretrain --workdir", "train --workdir", "gaussians fit", "gaussians quality",
-         "gaussians sheet", "eval --out", "data data", "data report"]
+         "gaussians sheet", "eval --out", "data data", "data report", "data priors", "data baseline"]
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -82,6 +84,68 @@ def test_missing_output_parents_are_created(tmp_path):
     assert fileio.ensure_writable(deep, "results", is_dir=False) == deep
     assert deep.parent.is_dir() and not deep.exists()
     assert not list(deep.parent.iterdir())           # the write probe is gone
+
+
+# every output of data priors / data baseline: (flags, the output the error names, its path
+# below the bad one)
+DATA_OUTPUTS = [
+    (["priors", "--priors", "{bad}"], "priors folder", ""),
+    (["priors", "--figures", "{bad}"], "figures folder", ""),
+    (["priors", "--out", "{bad}"], "priors folder", "/priors"),
+    (["baseline", "--cache", "{bad}"], "baseline cache", ""),
+    (["baseline", "--candidates", "{bad}"], "candidates folder", ""),
+    (["baseline", "--out", "{bad}"], "baseline cache", "/baseline"),
+]
+
+
+def _no_data_work(monkeypatch) -> list:
+    from mango_jax.dataset import cli as dcli
+    calls = []
+    monkeypatch.setattr(dcli, "make_priors", lambda *a: calls.append(("priors", a)))
+    monkeypatch.setattr(dcli, "run_baseline", lambda *a: calls.append(("baseline", a)))
+    return calls
+
+
+@pytest.mark.parametrize("flags, what, below", DATA_OUTPUTS)
+def test_data_priors_and_baseline_output_under_a_file_fails_before_work(flags, what, below, tmp_path,
+                                                                        monkeypatch, capsys):
+    calls = _no_data_work(monkeypatch)
+    blocker = tmp_path / "a_file"                  # unwritable for root too, no chmod needed
+    blocker.write_text("not a folder")
+    bad = blocker / "out"
+    argv = ["data"] + [f.replace("{bad}", str(bad)) for f in flags]
+    assert _run(argv + ([] if "--out" in flags else ["--out", str(tmp_path / "o")])) == 2
+    assert capsys.readouterr().err == (f"error: cannot write the {what} at {bad}{below} (Not a "
+                                       f"directory); {blocker} is a file, not a folder: choose "
+                                       "another location\n")
+    assert calls == []
+
+
+def test_data_priors_and_baseline_create_missing_parents_before_work(tmp_path, monkeypatch):
+    calls = _no_data_work(monkeypatch)
+    priors, figures, cache, cand = (tmp_path / p for p in ("a/b/priors", "c/figs", "d/e/cache", "f/cand"))
+    assert _run(["data", "priors", "--priors", str(priors), "--figures", str(figures),
+                 "--out", str(tmp_path / "o")]) == 0
+    assert _run(["data", "baseline", "--cache", str(cache), "--candidates", str(cand),
+                 "--out", str(tmp_path / "o")]) == 0
+    assert [c[0] for c in calls] == ["priors", "baseline"]
+    assert calls[0][1][3:5] == (priors, figures) and (calls[1][1][5], calls[1][1][7]) == (cache, cand)
+    for d in (priors, figures, cache, cand):          # made, and the write probe is gone
+        assert d.is_dir() and list(d.iterdir()) == []
+
+
+def test_data_priors_checks_every_hands_grasps_before_the_first_prior(tmp_path, capsys):
+    grasps, out = tmp_path / "grasps", tmp_path / "o"
+    (grasps / "barrett").mkdir(parents=True)
+    np.savez(grasps / "barrett" / "contactdb+mug.npz", q=np.zeros((1, 4)))
+    (grasps / "allegro").mkdir()
+    (grasps / "allegro" / ".contactdb+mug.npz.k3j_9xq2.npz").write_bytes(b"torn")  # a temp only
+    assert _run(["data", "priors", "--hands", "barrett", "allegro", "--grasps", str(grasps),
+                 "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        f"error: no grasps of hand(s) ['allegro'] under {grasps}; run `python -m mango_jax data "
+        "data --hands allegro` or pass --grasps\n")
+    assert list((out / "priors").iterdir()) == []
 
 
 def test_render_index_beyond_the_batch_fails_before_simulating(capsys):
@@ -156,6 +220,26 @@ def test_nan_vertex_in_an_object_mesh(tmp_path, capsys):
     assert _run(["objects", "decompose", str(mesh), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert "nanbox.obj" in err and "NaN" in err
+
+
+def test_decompose_all_checks_every_mesh_before_any_coacd_run(tmp_path, monkeypatch, capsys):
+    from mango_jax.objects import cli as ocli, decompose
+    nan1, nan2 = tmp_path / "nanbox.obj", tmp_path / "nanbox2.obj"
+    _nan_obj(nan1)
+    _nan_obj(nan2)
+    runs = []
+    monkeypatch.setattr(decompose, "_run_coacd", lambda mesh, cfg: runs.append(mesh) or [])
+    monkeypatch.setattr(ocli.assets, "all_objects", lambda: [OBJ, str(nan1), "ycb+nope", str(nan2)])
+    out = tmp_path / "out"
+    assert _run(["objects", "decompose", "--all", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert runs == [] and list(out.iterdir()) == []     # CoACD never started, nothing written
+    nan = "has NaN/inf coordinates in 1 of its 8 vertices (the first: vertex 0); fix or re-export the file"
+    assert err[0] == "error: 3 of 4 objects cannot be decomposed (nothing was started); fix or leave out:"
+    assert err[1] == f"  {nan1}: object mesh {nan1} {nan}"
+    assert err[2].startswith("  ycb+nope: unknown object 'ycb+nope'; benchmark objects are listed in")
+    assert err[3] == f"  {nan2}: object mesh {nan2} {nan}"
+    assert len(err) == 4
 
 
 # ---------------------------------------------------------------------------- config values
@@ -308,39 +392,83 @@ def test_field_resume_after_a_kill_or_a_damaged_checkpoint(damage, tmp_path, fie
     if damage == "corrupted":
         assert "checkpoint 6 could not be restored" in capsys.readouterr().err
     got = _rows(work)                     # step 6's row is not repeated
-    assert got[6] == pytest.approx(field_full[6], rel=1e-5)
+    assert sorted(got) == [2, 4, 6]       # row 4 averages steps 3 and 4, as in the unbroken run
+    for s in (2, 4, 6):
+        assert got[s] == pytest.approx(field_full[s], rel=1e-5)
 
 
-def test_pretrain_sigint_saves_a_checkpoint_and_resumes(tmp_path, monkeypatch):
+def _pretrain_interrupted_at(step: int, monkeypatch):
+    """P.make_train_step patched so that Ctrl-C arrives during the given step (the real signal)."""
     import signal
-    import jax
-    from test_pretrain import TINY
     from mango_jax.train import pretrain as P
-    cfg = P.apply_overrides(TINY, ["steps=6", "log_every=1", "ckpt_every=100"])  # no periodic save
     make = P.make_train_step
 
-    def make_interrupted(c):          # Ctrl-C arrives during step 3
+    def make_interrupted(c):
         fn, calls = make(c), []
 
-        def step(*a):
+        def stepped(*a):
             calls.append(1)
-            if len(calls) == 3:
+            if len(calls) == step:
                 signal.raise_signal(signal.SIGINT)
             return fn(*a)
-        return step
-
+        return stepped
     monkeypatch.setattr(P, "make_train_step", make_interrupted)
+    return make
+
+
+def _metric_rows(work: Path) -> dict:
+    rows = [json.loads(r) for r in open(work / "metrics.jsonl")]
+    assert len(rows) == len({r["step"] for r in rows}), rows
+    return {r["step"]: (r["loss"], r["top1"]) for r in rows}
+
+
+@pytest.fixture(scope="module")
+def pretrain_full(tmp_path_factory):
+    """An unbroken 6-step pretrain run (log every 2 steps, no periodic checkpoint)."""
+    from test_pretrain import TINY
+    from mango_jax.train import pretrain as P
+    cfg = P.apply_overrides(TINY, ["steps=6", "log_every=2", "ckpt_every=100"])
+    work = tmp_path_factory.mktemp("pretrain") / "full"
+    P.train(cfg, work, progress=False)
+    return cfg, work
+
+
+def test_pretrain_sigint_saves_a_checkpoint_and_resumes(tmp_path, monkeypatch, pretrain_full):
+    import jax
+    from mango_jax.train import pretrain as P
+    cfg, full = pretrain_full
+    make = _pretrain_interrupted_at(3, monkeypatch)   # between the rows of steps 2 and 4
     part = P.train(cfg, tmp_path / "a", progress=False)
     assert part["stopped"] == "interrupt" and part["step"] == 3
+    assert [json.loads(r)["step"] for r in open(tmp_path / "a" / "metrics.jsonl")] == [2]
     monkeypatch.setattr(P, "make_train_step", make)
     assert P.train(cfg, tmp_path / "a", progress=False)["resumed_from"] == 3
-    P.train(cfg, tmp_path / "b", progress=False)
-    (_, pa, sa), (_, pb, _) = P.load_checkpoint(tmp_path / "a"), P.load_checkpoint(tmp_path / "b")
+    (_, pa, sa), (_, pb, _) = P.load_checkpoint(tmp_path / "a"), P.load_checkpoint(full)
     assert sa == 6
     for x, y in zip(jax.tree_util.tree_leaves(pa), jax.tree_util.tree_leaves(pb)):
         np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
-    steps = [json.loads(r)["step"] for r in open(tmp_path / "a" / "metrics.jsonl")]
-    assert steps == [1, 2, 3, 4, 5, 6]
+    # the row of step 4 averages steps 3 (before the stop) and 4 (after it), as the unbroken run's
+    got, want = _metric_rows(tmp_path / "a"), _metric_rows(full)
+    assert sorted(got) == [2, 4, 6]
+    for s in (2, 4, 6):
+        np.testing.assert_allclose(got[s], want[s], rtol=1e-5)
+
+
+def test_pretrain_resume_without_a_window_record_skips_the_partial_row(tmp_path, monkeypatch,
+                                                                      pretrain_full):
+    from mango_jax.train import pretrain as P
+    from mango_jax.train.runs import MetricsWindow
+    cfg, full = pretrain_full
+    make = _pretrain_interrupted_at(3, monkeypatch)
+    P.train(cfg, tmp_path / "a", progress=False)
+    rec = json.loads((tmp_path / "a" / MetricsWindow.FILE).read_text())
+    assert list(rec) == ["3"] and rec["3"]["n"] == 1 and rec["3"]["partial"] is False
+    (tmp_path / "a" / MetricsWindow.FILE).unlink()    # e.g. a checkpoint of an older version
+    monkeypatch.setattr(P, "make_train_step", make)
+    P.train(cfg, tmp_path / "a", progress=False)
+    got, want = _metric_rows(tmp_path / "a"), _metric_rows(full)
+    assert sorted(got) == [2, 6]          # row 4 would average step 4 alone: not written
+    np.testing.assert_allclose(got[6], want[6], rtol=1e-5)
 
 
 @pytest.mark.parametrize("argv", [
