@@ -54,6 +54,8 @@ def main(argv=None) -> int:
             r = dict(hand=h, object=a.object, device=dev.device_kind, platform=dev.platform, **bench(fm, hm, prims, b, a.repeats))
             print(json.dumps(r), flush=True)
             rows.append(r)
+            if a.out:      # after every row: a call cut short keeps what it measured
+                fileio.atomic_write(a.out, json.dumps(rows, indent=1))
     if a.out:
         fileio.atomic_write(a.out, json.dumps(rows, indent=1))
     return 0

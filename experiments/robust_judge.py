@@ -123,34 +123,41 @@ def _attribution(files, names, sig) -> dict:
 
 
 def aggregate(out_dir: Path, hands, variants, sig) -> dict:
-    """Per hand: n, nominal reproduced, survivors per variant, robust, seconds per variant."""
+    """Per hand: n, nominal reproduced, robust (every pair file with the same labels as ``sig``);
+    survivors, seconds and attribution per variant from the files judged in full (no cascade,
+    ``variants`` in this order), ``pairs_full`` of them."""
     names = [v.name for v in variants]
+    full_sig = setting(variants, json.loads(sig)["per_pair"], cascade=False)
     per_hand = {}
     for h in hands:
         files = sorted((out_dir / h).glob("*.npz"))
         acc = dict(pairs=0, n=0, stored=0, nominal=0, robust=0, survive={v: 0 for v in names},
                    seconds={v: 0.0 for v in ["nominal"] + names}, diverged={v: 0 for v in ["nominal"] + names},
-                   pairs_below_half=[])
+                   pairs_below_half=[], pairs_full=0)
         for f in files:
             with np.load(f) as z:
-                if str(z["setting"]) != sig:
+                if not same_labels(str(z["setting"]), sig):
                     continue
                 acc["pairs"] += 1
+                if z["robust"].mean() < 0.5:
+                    acc["pairs_below_half"].append(f"{f.stem} {int(z['robust'].sum())}/{len(z['index'])}")
                 acc["n"] += len(z["index"])
                 acc["stored"] += int(z["stored_success"].sum())
                 acc["nominal"] += int(z["nominal_success"].sum())
                 acc["robust"] += int(z["robust"].sum())
+                if str(z["setting"]) != full_sig:
+                    continue
+                acc["pairs_full"] += 1
                 acc["diverged"]["nominal"] += int(z["nominal_diverged"].sum())
                 for k, v in enumerate(names):
                     acc["survive"][v] += int(z["success"][k].sum())
                     acc["diverged"][v] += int(z["diverged"][k].sum())
                 for k, v in enumerate(["nominal"] + names):
                     acc["seconds"][v] += float(z["seconds"][k])
-                if z["robust"].mean() < 0.5:
-                    acc["pairs_below_half"].append(f"{f.stem} {int(z['robust'].sum())}/{len(z['index'])}")
         if acc["n"]:
             acc["robust_rate"] = acc["robust"] / acc["n"]
-            acc.update(_attribution(files, names, sig))
+        if acc["pairs_full"]:
+            acc.update(_attribution(files, names, full_sig))
             acc["grasps_per_s"] = {v: round(acc["n"] / s, 2) for v, s in acc["seconds"].items() if s > 0}
         per_hand[h] = acc
     return per_hand
