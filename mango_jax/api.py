@@ -31,17 +31,20 @@ def keypoints(hm: handmodel.HandModel, q) -> jax.Array:
     return p.reshape(*q.shape[:-1], *p.shape[1:])
 
 
-def load_primitives(name_or_path: str | os.PathLike, kind: str = "gaussians") -> fields.PrimitiveSet:
+def load_primitives(name_or_path: str | os.PathLike, kind: str = "gaussians", g: int = 0,
+                    root: str | os.PathLike | None = None) -> fields.PrimitiveSet:
     """An object's primitives as a PrimitiveSet: a benchmark name (committed fit, ``kind`` =
-    gaussians | meshfit | pointcloud) or the path of a primitives ``.npz``."""
+    gaussians | meshfit | pointcloud; ``g`` > 0 the set of that budget G under ``root``, as
+    ``FieldDataConfig.primitives_g`` / ``primitives_root``) or the path of a primitives ``.npz``."""
     from mango_jax import gaussians
     p = Path(name_or_path)
-    path = p if p.suffix == ".npz" else field_data.primitives_path(str(name_or_path), kind)
+    path = p if p.suffix == ".npz" else field_data.primitives_path(str(name_or_path), kind, root, g)
     if not path.is_file():
+        how = (f"gaussians budgets --budgets {g}" if g and g != field_data.DEFAULT_G else "gaussians fit")
         raise FileNotFoundError(f"no primitives at {path}; fit them with "
-                                f"`python -m mango_jax gaussians fit {name_or_path}`")
+                                f"`python -m mango_jax {how} {name_or_path}`")
     prims, _ = gaussians.load_npz(path)
-    return fields.primitive_set(prims, label=str(path))
+    return fields.primitive_set(prims, label=str(path), expect_g=g or None)
 
 
 def synthesize(model, hm: handmodel.HandModel, prims: fields.PrimitiveSet, key: jax.Array, n: int,

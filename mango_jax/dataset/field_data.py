@@ -32,6 +32,7 @@ from mango_jax.nets.robot_encoder import EncoderConfig, RobotEncoder
 TRAIN_SPLIT = "cmap.train"
 # Primitive sets by the ``objects`` switch: the splatting-fitted Gaussians and the two ablations.
 OBJECT_KINDS = {"gaussians": "", "meshfit": "mesh_fitted", "pointcloud": "point_cloud"}
+DEFAULT_G = 256   # G of the committed sets (paper); other budgets live in a "g<G>" subfolder
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,23 +47,45 @@ class FieldDataConfig:
     val_fraction: float = 0.05        # held out per (hand, object) pair
     split_seed: int = 0
     init: InitConfig = InitConfig()
+    # Primitive budget G (ablation: accuracy against cost). 0 or DEFAULT_G = the committed sets;
+    # another G reads ``<primitives_root>/g<G>/`` (python -m mango_jax gaussians budgets).
+    primitives_g: int = 0
+    primitives_root: str = ""         # folder of the primitive sets ("" = the package's)
 
 
-def primitives_path(name: str, kind: str = "gaussians", root: Path | None = None) -> Path:
+def primitives_dir(kind: str = "gaussians", root: Path | str | None = None, g: int = 0) -> Path:
+    """The folder of one primitive set: ``root[/g<G>][/<kind subfolder>]``."""
     if kind not in OBJECT_KINDS:
         raise ValueError(f"unknown objects kind {kind!r}; valid: {sorted(OBJECT_KINDS)}")
-    root = Path(root) if root is not None else gaussians.COMMITTED
+    d = Path(root) if root else gaussians.COMMITTED
+    if g and g != DEFAULT_G:
+        d = d / f"g{g}"
     sub = OBJECT_KINDS[kind]
-    return (root / sub if sub else root) / f"{name}.npz"
+    return d / sub if sub else d
 
 
-def load_primitives(names: list[str], kind: str = "gaussians", root: Path | None = None) -> PrimitiveSet:
-    """Stacked primitives of ``names`` -> PrimitiveSet [O, G, ...] (one G for all)."""
+def primitives_path(name: str, kind: str = "gaussians", root: Path | str | None = None,
+                    g: int = 0) -> Path:
+    return primitives_dir(kind, root, g) / f"{name}.npz"
+
+
+def config_primitives_path(name: str, cfg: FieldDataConfig) -> Path:
+    """Where ``cfg`` (kind, G, root) reads object ``name``'s primitives."""
+    return primitives_path(name, cfg.objects, cfg.primitives_root, cfg.primitives_g)
+
+
+def load_primitives(names: list[str], kind: str = "gaussians", root: Path | str | None = None,
+                    g: int = 0) -> PrimitiveSet:
+    """Stacked primitives of ``names`` -> PrimitiveSet [O, G, ...] (one G for all; ``g`` > 0
+    picks the set of that budget and checks it)."""
     sets = []
     for n in names:
-        path = primitives_path(n, kind, root)
+        path = primitives_path(n, kind, root, g)
+        if not path.is_file():
+            raise FileNotFoundError(f"no primitives at {path}; fit them (python -m mango_jax gaussians "
+                                    f"{'budgets --budgets ' + str(g) if g and g != DEFAULT_G else 'fit'} {n})")
         p, _ = gaussians.load_npz(path)
-        sets.append(primitive_set(p, label=str(path), expect_g=sets[0].n if sets else None))
+        sets.append(primitive_set(p, label=str(path), expect_g=sets[0].n if sets else (g or None)))
     return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *sets)
 
 

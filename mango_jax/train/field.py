@@ -92,6 +92,8 @@ def validate(cfg: FieldTrainConfig) -> FieldTrainConfig:
         raise ValueError(f"config data.q0={cfg.data.q0!r}; valid: {fd.Q0_PAIRINGS}")
     if cfg.data.objects not in fd.OBJECT_KINDS:
         raise ValueError(f"config data.objects={cfg.data.objects!r}; valid: {sorted(fd.OBJECT_KINDS)}")
+    if cfg.data.primitives_g < 0:
+        raise ValueError(f"config data.primitives_g={cfg.data.primitives_g} must be >= 0 (0 = committed G)")
     if cfg.encoder not in ENCODERS and not Path(cfg.encoder).is_file():
         raise ValueError(f"config encoder={cfg.encoder!r}: neither {sorted(ENCODERS)} nor a release file")
     if cfg.net.d % cfg.net.heads:
@@ -130,7 +132,8 @@ def load_data(cfg: FieldTrainConfig) -> FieldData:
     names = check_split_hands(list(cfg.train_hands) or assets.split_hands(cfg.hands_split),
                               cfg.hands_split, "unseen hands are never trained on")
     objects = check_object_names(list(cfg.train_objects) or assets.split_objects(fd.TRAIN_SPLIT))
-    prims = fd.load_primitives(objects, cfg.data.objects)
+    prims = fd.load_primitives(objects, cfg.data.objects, cfg.data.primitives_root or None,
+                               cfg.data.primitives_g)
     hms = [handmodel.hand_model(n) for n in names]
     grasps = [fd.load_hand_grasps(hm, objects, cfg.data) for hm in hms]
     enc_cfg, enc_params = pretrain.load_release(encoder_path(cfg))

@@ -24,12 +24,21 @@ def check_resumable(workdir: Path, cfg, resumable: set[str]) -> None:
     path = Path(workdir) / "config.json"
     if not path.is_file():
         return
-    old = json.loads(path.read_text())
+    # a key added to the config since that run was started reads as its default there
+    old = _with_defaults(json.loads(path.read_text()), json.loads(json.dumps(config_to_dict(type(cfg)()))))
     new = json.loads(json.dumps(config_to_dict(cfg)))
     diff = sorted(k for k in set(old) | set(new) if k not in resumable and old.get(k) != new.get(k))
     if diff:
         raise ValueError(f"{workdir} holds a run with a different config (differs in {diff}); "
                          "resume with the same settings or pass a new --workdir")
+
+
+def _with_defaults(saved: dict, defaults: dict) -> dict:
+    """``saved`` with the keys it lacks taken from ``defaults`` (nested dicts merged)."""
+    out = dict(defaults)
+    for k, v in saved.items():
+        out[k] = _with_defaults(v, defaults[k]) if isinstance(v, dict) and isinstance(defaults.get(k), dict) else v
+    return out
 
 
 def restore_latest(mngr, target):
