@@ -5,6 +5,11 @@
       DIR/mesh_fitted/<name>.npz, DIR/point_cloud/<name>.npz (DIR default runs/gaussians; the
       committed fits are mango_jax/data/gaussians). Done objects are skipped (resume) unless their
       mesh changed. Overrides of the preset's FitConfig are checked before anything is written.
+  budgets [OBJECT ...] [--all] --budgets 64,128,512 [--out DIR] [--preset cpu|gpu] [--batch B]
+      Gaussians at other budgets G (ablation: accuracy against cost), one densification per object
+      shared by every G: DIR/g<G>/<name>.npz (DIR default: the committed fits' folder, whose G=256
+      files it leaves alone; preset default cpu, the committed fits' setting, so only G differs).
+      Per (object, G) resumable; B objects per vmapped call (GPU).
   quality [--fits DIR] [--json FILE] [--markdown FILE]
       Metrics of all three methods for every fitted object in DIR (default: the committed fits);
       per-object table + summary.
@@ -121,6 +126,83 @@ def cmd_fit(args) -> int:
     return 1 if failures else 0
 
 
+def _budget_todo(targets, budgets, out: Path, cfg, force: bool):
+    """[(target, MeshInput, [G still to fit])] for targets missing any budget (a file fitted with
+    another config raises ValueError unless force; a changed mesh is refitted)."""
+    from mango_jax.gaussians import config as cfgmod, io
+    from mango_jax.gaussians.mesh import load_mesh
+    todo = []
+    for t in targets:
+        mi = load_mesh(t)
+        stem = _file_name(mi.name)
+        missing = []
+        for g in budgets:
+            f = out / f"g{g}" / f"{stem}.npz"
+            if not f.is_file() or force:
+                missing.append(g)
+                continue
+            meta = io.load_npz(f)[1]["meta"]
+            want = json.loads(json.dumps(cfgmod.to_dict(cfgmod.override(cfg, {"select.budget": g}))))
+            if meta.get("config") != want:
+                raise ValueError(f"{f} was fitted with a different config; pass --force to refit it, "
+                                 "or a new --out")
+            if meta.get("mesh_sha256") != mi.sha256:
+                missing.append(g)
+        if missing:
+            todo.append((t, mi, missing))
+    return todo
+
+
+def cmd_budgets(args) -> int:
+    import jax
+    from tqdm import tqdm
+    from mango_jax.gaussians import config as cfgmod, fit, io
+
+    targets = list(args.objects) + (assets.all_objects() if args.all else [])
+    if not targets:
+        raise SystemExit("budgets: give object names / mesh paths, or --all for the 87 benchmark objects")
+    budgets = sorted({int(b) for b in args.budgets.split(",") if b.strip()})
+    if not budgets or min(budgets) < 1:
+        raise ValueError(f"--budgets {args.budgets!r}: give positive integers, e.g. 64,128,512")
+    cfg = _config(args)
+    out = ensure_writable(Path(args.out), "Gaussians output folder")
+    for g in budgets:
+        ensure_writable(out / f"g{g}", "Gaussians budget folder")
+        remove_stale_temps(out / f"g{g}")
+    todo = _budget_todo(targets, budgets, out, cfg, args.force)
+    print(f"gaussians budgets {budgets}: {len(targets)} objects -> {out}/g<G>; {len(targets) - len(todo)} "
+          f"done, {len(todo)} to fit; preset={args.preset} devices={jax.devices()}", flush=True)
+    bar = tqdm(total=len(todo), desc="budgets", unit="obj")
+    for i in range(0, len(todo), args.batch):
+        chunk = todo[i:i + args.batch]
+        # the batch's union of missing budgets (a done file is rewritten identically, up to floats)
+        need = sorted({g for _, _, m in chunk for g in m})
+        # pad to a full batch with the last object: one compilation serves every batch
+        mis = [mi for _, mi, _ in chunk] + [chunk[-1][1]] * (args.batch - len(chunk))
+        timings: dict = {}
+        t0 = time.perf_counter()
+        res = fit.fit_budgets(mis, cfg, tuple(need), timings=timings)
+        dt = time.perf_counter() - t0
+        for j, (_, mi, missing) in enumerate(chunk):
+            n_act = timings["n_active"][j]
+            for g in missing:
+                cg = cfgmod.override(cfg, {"select.budget": g})
+                meta = {"config_name": args.preset, "config": cfgmod.to_dict(cg),
+                        "timings": {"densify": timings["densify"] / args.batch,
+                                    "budget": timings["per_budget"][g] / args.batch,
+                                    "batch": args.batch, "batch_total": dt, "n_active": [n_act]},
+                        "n_active": n_act, "n_filled": max(0, g - n_act), "budgets_fitted_together": need,
+                        "mesh_sha256": mi.sha256, "repairs": list(mi.repairs),
+                        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+                        "backend": jax.default_backend(), "jax": jax.__version__, "host": platform.node()}
+                io.save_npz(out / f"g{g}" / f"{_file_name(mi.name)}.npz", res[g][j], name=mi.name,
+                            kind="gaussians", meta=meta)
+            bar.update(1)
+        bar.write(f"{', '.join(mi.name for _, mi, _ in chunk)}: {dt:.1f} s for G {need}")
+    bar.close()
+    return 0
+
+
 def _load_all(out: Path):
     from mango_jax.gaussians import io
     rows = []
@@ -227,6 +309,16 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--preset", choices=PRESETS, default="gpu",
                    help="gpu: full-resolution defaults; cpu: small 2-core setting")
     f.add_argument("--force", action="store_true", help="refit objects that are already done")
+    b = sub.add_parser("budgets", help="Gaussians at other budgets G (one densification per object)")
+    b.add_argument("objects", nargs="*", help="benchmark names (dataset+name) or mesh paths")
+    b.add_argument("--all", action="store_true", help="every benchmark object (assets.all_objects())")
+    b.add_argument("--budgets", default="64,128,512", help="comma-separated G (default 64,128,512)")
+    b.add_argument("--out", default=str(COMMITTED),
+                   help=f"root of the g<G> folders (default {COMMITTED}, where the trainer looks)")
+    b.add_argument("--preset", choices=PRESETS, default="cpu",
+                   help="cpu (default): the committed G=256 fits' setting, so only G differs; gpu")
+    b.add_argument("--batch", type=int, default=1, help="objects per vmapped call (GPU: 8-16)")
+    b.add_argument("--force", action="store_true", help="refit objects that are already done")
     q = sub.add_parser("quality", help="metrics of all three methods")
     q.add_argument("--fits", default=str(COMMITTED), help="fitted objects (default: the committed)")
     q.add_argument("--json")
@@ -240,14 +332,17 @@ def main(argv: list[str] | None = None) -> int:
     args, rest = ap.parse_known_args(argv)
     try:
         args.overrides = config_lib.parse_cli_overrides(rest)
-        if args.cmd != "fit" and args.overrides:
+        if args.cmd not in ("fit", "budgets") and args.overrides:
             raise ValueError(f"{args.cmd} takes no --config overrides")
-        if args.cmd == "fit":
+        if args.cmd in ("fit", "budgets"):
             _config(args)    # checked before anything is written
+        if args.cmd == "budgets" and args.batch < 1:
+            raise ValueError("--batch must be >= 1")
     except ValueError as e:
         ap.error(str(e))
     try:
-        return {"fit": cmd_fit, "quality": cmd_quality, "sheet": cmd_sheet}[args.cmd](args)
+        return {"fit": cmd_fit, "budgets": cmd_budgets, "quality": cmd_quality,
+                "sheet": cmd_sheet}[args.cmd](args)
     except (ValueError, FileNotFoundError) as e:   # OutputPathError, BadFileError included
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -435,15 +435,59 @@ def fit_meshes(mesh_inputs: list[MeshInput], cfg: FitConfig, key: jax.Array | No
     refined, _ = jax.block_until_ready(_refine_batch(batch, _stack(sel), keys_r, cfg))
     t_ref = time.perf_counter() - t
     t = time.perf_counter()
-    out = []
-    for i, m in enumerate(mesh_inputs):
-        p = {k: np.asarray(v[i]) for k, v in refined.items()}
-        means = (np.asarray(scenes[i].centre) + float(scenes[i].radius) * p["means"]).astype(np.float32)
-        q, s, nrm = assign_normals(m.mesh, means, p["quats"], np.exp(p["log_scales"]))
-        out.append(Primitives(means, q, s, nrm, (1.0 / (1.0 + np.exp(-p["opacity"]))).astype(np.float32)))
+    out = [_finish(m, scenes[i], {k: v[i] for k, v in refined.items()}) for i, m in enumerate(mesh_inputs)]
     t_norm = time.perf_counter() - t
     if timings is not None:
         timings.update(prepare=t_prep, densify=t_dens, select=t_sel, refine=t_ref, normals=t_norm,
+                       n_active=[int(a) for a in np.asarray(active).sum(-1)])
+    return out
+
+
+def _finish(mesh_input: MeshInput, scene: Scene, refined: dict) -> Primitives:
+    """Stage 4 on one object's refined params (normalised frame) -> Primitives in metres."""
+    p = {k: np.asarray(v) for k, v in refined.items()}
+    means = (np.asarray(scene.centre) + float(scene.radius) * p["means"]).astype(np.float32)
+    q, s, nrm = assign_normals(mesh_input.mesh, means, p["quats"], np.exp(p["log_scales"]))
+    return Primitives(means, q, s, nrm, (1.0 / (1.0 + np.exp(-p["opacity"]))).astype(np.float32))
+
+
+def fit_budgets(mesh_inputs: list[MeshInput], cfg: FitConfig, budgets: tuple[int, ...],
+                key: jax.Array | None = None, timings: dict | None = None) -> dict[int, list[Primitives]]:
+    """Primitives at several budgets G from one densification per object: {G: [Primitives [G]]}.
+
+    Stage 1 does not depend on G, so it runs once (vmapped over the batch); stages 2-4 run per G
+    with ``cfg.select.budget = G``. Each object gets the keys it would get fitted alone
+    (``fit_mesh``), so a budget's result is that of ``fit_mesh`` with that budget (up to the
+    float differences of batching). Fewer than G active Gaussians are topped up by
+    ``select_budget``; ``timings["n_active"]`` [B] says how many were active.
+    """
+    from mango_jax.gaussians.config import override
+    key = jax.random.PRNGKey(cfg.seed) if key is None else key
+    t = time.perf_counter()
+    scenes = [prepare_scene(m, cfg) for m in mesh_inputs]
+    curv = [normalise_curvature(vertex_mean_curvature(m.mesh)) for m in mesh_inputs]
+    batch = _stack(scenes)
+    k_dens, k_ref = jax.random.split(key)
+    b = len(mesh_inputs)
+    keys_d = jnp.stack([jax.random.fold_in(k_dens, 0)] * b)
+    keys_r = jnp.stack([jax.random.fold_in(k_ref, 0)] * b)
+    t_prep = time.perf_counter() - t
+    t = time.perf_counter()
+    params, active, _ = jax.block_until_ready(_densify_batch(batch, keys_d, cfg))
+    t_dens = time.perf_counter() - t
+    out, t_g = {}, {}
+    for g in budgets:
+        t = time.perf_counter()
+        cg = override(cfg, {"select.budget": int(g)})
+        sel = [select_budget(jax.tree.map(lambda x: x[i], params), np.asarray(active[i]), scenes[i],
+                             np.asarray(m.mesh.vertices), curv[i], cg, seed=cg.seed)
+               for i, m in enumerate(mesh_inputs)]
+        refined, _ = jax.block_until_ready(_refine_batch(batch, _stack(sel), keys_r, cg))
+        out[int(g)] = [_finish(m, scenes[i], {k: v[i] for k, v in refined.items()})
+                       for i, m in enumerate(mesh_inputs)]
+        t_g[int(g)] = time.perf_counter() - t
+    if timings is not None:
+        timings.update(prepare=t_prep, densify=t_dens, per_budget=t_g,
                        n_active=[int(a) for a in np.asarray(active).sum(-1)])
     return out
 
