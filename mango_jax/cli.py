@@ -16,6 +16,7 @@ STAGES = {
     "train": "mango_jax.train.cli:field_main",
     "eval": "mango_jax.eval.cli:main",
     "results": "mango_jax.eval.cli:results_main",
+    "ablations": "mango_jax.eval.cli:ablations_main",
     "demo": "mango_jax.demo:main",
     "grasp": "mango_jax.grasp.cli:main",
 }

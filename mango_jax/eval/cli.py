@@ -75,3 +75,79 @@ def results_main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0
+
+
+def ablations_main(argv: list[str] | None = None) -> int:
+    """``python -m mango_jax ablations {run,table,list}``: Table II (:mod:`.table2`)."""
+    import time
+    from mango_jax.eval import ablations as A
+    from mango_jax.eval import table2 as T2
+    from mango_jax.train import field as field_train
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = "python -m mango_jax ablations " + " ".join(argv)
+    cmd = argv.pop(0) if argv and argv[0] in ("run", "table", "list") else "run"
+    p = argparse.ArgumentParser(prog=f"python -m mango_jax ablations {cmd}",
+                                description="Table II: train and evaluate the ablation variants like the "
+                                            "full model. Config overrides: --config.train.KEY=V, "
+                                            "--config.eval.KEY=V (saved in OUT/config.json on the first run).")
+    p.add_argument("--out", default="runs/ablations")
+    p.add_argument("--variants", default="", help=f"comma-separated (default all): {', '.join(A.VARIANTS)}")
+    p.add_argument("--schedule-from", default=str(field_train.RELEASE),
+                   help="a new OUT's shared training config is this release's (default: the package's, "
+                        "Table I's model); 'none' = the trainer's defaults")
+    p.add_argument("--deadline-s", type=float, default=0.0,
+                   help="run: start no training or evaluation after this many seconds (0 = none)")
+    p.add_argument("--reserve-s", type=float, default=60.0,
+                   help="run: seconds kept before the deadline for the release export")
+    p.add_argument("--markdown", default=None, help="also write the table to this file")
+    p.add_argument("--record", default=None, help="also write the table as a JSON record (make results)")
+    p.add_argument("--figure", default=None, help="also write the validation curves to this PNG")
+    p.add_argument("--device", default=None, help="the machine, for the record (default: the training devices)")
+    p.add_argument("--no-progress", action="store_true")
+    args, rest = p.parse_known_args(argv)
+    try:
+        if cmd == "list":
+            for v in A.VARIANTS.values():
+                print(f"{v.name:10s} {v.description}\n{'':10s} train {A.train_overrides(v)} realise "
+                      f"{dict(v.realise)} paper {v.paper or '-'}")
+            return 0
+        overrides = config_lib.parse_cli_overrides(rest)
+        out = Path(args.out)
+        for path, what in ((args.markdown, "--markdown file"), (args.record, "--record file"),
+                           (args.figure, "--figure file")):
+            if path:
+                ensure_writable(path, what, is_dir=False)
+        if cmd == "run":
+            ensure_writable(out, "--out folder")
+            sched = None if args.schedule_from.lower() == "none" else args.schedule_from
+            cfg = T2.resolve_config(out, overrides, sched)
+            deadline = time.monotonic() + args.deadline_s if args.deadline_s > 0 else None
+            print(json.dumps(T2.run(cfg, out, args.variants or None, deadline=deadline,
+                                    progress=not args.no_progress, reserve_s=args.reserve_s)), flush=True)
+        elif overrides:
+            raise ValueError("table takes no --config overrides (it reads OUT/config.json)")
+        if not (out / "config.json").is_file():
+            raise FileNotFoundError(f"{out / 'config.json'} not found; run `python -m mango_jax ablations run "
+                                    f"--out {out}` first")
+        t = T2.table(out)
+        md = T2.markdown(t)
+        print(md)
+        atomic_write(out / "table2.md", md + "\n")
+        atomic_write(out / "table2.json", json.dumps(t, indent=1) + "\n")
+        T2.plot_curves(t, out / "curves.png")
+        if args.figure:
+            T2.plot_curves(t, args.figure)
+        if args.markdown:
+            atomic_write(Path(args.markdown), md + "\n")
+        if args.record:
+            columns, rows = T2.table_rows(t)
+            devices = sorted({d for v in t["variants"].values() for d in v["train"]["devices"]})
+            records.write_record(args.record, command=command, device=args.device or ", ".join(devices) or "unknown",
+                                 columns=columns, rows=rows,
+                                 config=json.loads((out / "config.json").read_text()), numbers=t,
+                                 note=" ".join(T2.ordering_notes(t)))
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0

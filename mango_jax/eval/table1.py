@@ -57,6 +57,17 @@ def result_path(out: Path, hand: str, split: str, obj: str, seed: int) -> Path:
     return Path(out) / hand / split / f"{obj}_s{seed}.npz"
 
 
+def eval_jobs(cfg: EvalConfig) -> list[tuple[str, str, str, int]]:
+    """Every (hand, split, object, seed) of the protocol."""
+    return [(h, s, o, seed) for h in eval_hands(cfg) for s in cfg.splits
+            for o in assets.split_objects(s)[:cfg.objects_limit or None] for seed in cfg.seeds]
+
+
+def missing_jobs(cfg: EvalConfig, out: Path) -> list[tuple[str, str, str, int]]:
+    """The jobs without a result file in ``out`` (none: nothing to synthesise, no release read)."""
+    return [j for j in eval_jobs(cfg) if not result_path(out, *j).is_file()]
+
+
 def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) -> int:
     """Add robust labels (``robust_<backend>``) to result files that lack them; returns how many."""
     from tqdm import tqdm
@@ -92,16 +103,16 @@ def validate(cfg: EvalConfig) -> EvalConfig:
     return cfg
 
 
-def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
-    """Synthesise and judge every missing (hand, split, object, seed); returns counts and times."""
+def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float | None = None) -> dict:
+    """Synthesise and judge every missing (hand, split, object, seed); returns counts and times.
+    ``deadline`` (time.monotonic()): start no job after it (stats["stopped"] = "deadline")."""
     from tqdm import tqdm
     from mango_jax.train import field as field_train
 
     out = Path(out)
     validate(cfg)
-    jobs = [(h, s, o, seed) for h in eval_hands(cfg) for s in cfg.splits
-            for o in assets.split_objects(s)[:cfg.objects_limit or None] for seed in cfg.seeds]
-    todo = [j for j in jobs if not result_path(out, *j).is_file()]
+    jobs = eval_jobs(cfg)
+    todo = missing_jobs(cfg, out)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
     # Files judged before robust=true was asked for get their robust labels (no new synthesis).
@@ -111,10 +122,14 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
     fm = field_train.load_release(cfg.release or field_train.RELEASE)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
     rcfg = dataclasses.replace(cfg.realise, field=fm.cfg.fields)
+    fm_jit = field_train.for_jit(fm)    # one compilation per hand for releases of one architecture
     stats = dict(jobs=len(jobs), done=0, synth_s=0.0, judge_s=0.0)
     bar = tqdm(todo, disable=not progress, dynamic_ncols=True, desc="eval")
     cur = (None, None)
     for hand, split, obj, seed in bar:
+        if deadline is not None and time.monotonic() > deadline:
+            stats["stopped"] = "deadline"
+            break
         bar.set_postfix_str(f"{hand} {obj} s{seed}")
         if cur[0] != hand:
             hm = handmodel.hand_model(hand)
@@ -126,7 +141,7 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
             cur = (hand, obj)
         key = jax.random.fold_in(jax.random.key(seed), stable_seed("eval", hand, obj) % (2**31))
         t = time.perf_counter()
-        q, _ = synth(fm, hm, prims, key, n=cfg.n_per_object, cfg=rcfg)
+        q, _ = synth(fm_jit, hm, prims, key, n=cfg.n_per_object, cfg=rcfg)
         q = np.asarray(jax.block_until_ready(q))
         t_synth = time.perf_counter() - t
         arrays = dict(q=q.astype(np.float32), synth_seconds=np.float64(t_synth),
@@ -182,7 +197,8 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                 robust = {}
                 if len(per_obj_r) == len(per_obj):      # robust only where every object has it
                     r_seed = 100 * np.mean(per_obj_r, axis=0)
-                    robust = dict(robust_mean=float(r_seed.mean()), robust_std=float(r_seed.std()))
+                    robust = dict(robust_mean=float(r_seed.mean()), robust_std=float(r_seed.std()),
+                                  robust_per_seed=r_seed.tolist())
                 res[(hand, split, b)] = dict(
                     **robust,
                     mean=float(per_seed.mean()), std=float(per_seed.std()), per_seed=per_seed.tolist(),

@@ -273,10 +273,24 @@ def _finish(acc: dict) -> dict:
                 contact_pairs=acc.get("contact_n", 0.0), grasps=int(acc.get("n", 0)))
 
 
+# Fields no jitted function reads (data and encoder enter as arrays; data.init is read by
+# synthesis, so it stays): with the resumable ones they are at their defaults in the static key.
+_NOT_TRACED = {"encoder", "seed", "hands_split", "train_hands", "train_objects"}
+
+
 def model_config(cfg: FieldTrainConfig) -> FieldTrainConfig:
-    """cfg with the resumable fields at their defaults: the static key of the compiled steps."""
+    """cfg with the fields the compiled steps never read at their defaults: their static key, so
+    runs that differ only there (a resumed run's time limit, another encoder release or primitive
+    set of the same G: ablation variants) share one compilation."""
     d = FieldTrainConfig()
-    return dataclasses.replace(cfg, **{k: getattr(d, k) for k in _RESUMABLE})
+    data = dataclasses.replace(d.data, init=cfg.data.init)
+    return dataclasses.replace(cfg, data=data, **{k: getattr(d, k) for k in _RESUMABLE | _NOT_TRACED})
+
+
+def for_jit(fm: "FieldModel") -> "FieldModel":
+    """``fm`` with its static parts reduced to what compiled code reads (model_config, no
+    metadata): releases of one architecture then share a compilation of ``api.synthesize``."""
+    return fm.replace(cfg=model_config(fm.cfg), meta_json="{}")
 
 
 # ------------------------------------------------------------------------------------ loop

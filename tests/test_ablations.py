@@ -1,0 +1,133 @@
+"""Table II: the ablation registry's configs, primitives at other budgets G, and the driver end to
+end on a tiny config (two variants, one hand, one object per split, the C judge), resumed."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+
+import numpy as np
+import pytest
+
+from mango_jax import api, assets, gaussians
+from mango_jax.dataset import field_data as fd
+from mango_jax.eval import ablations as A
+from mango_jax.eval import table1
+from mango_jax.eval import table2 as T2
+from mango_jax.optim import RealiseConfig
+from mango_jax.train import field as F
+
+from tests.test_field_model import OBJECTS, TINY
+
+EVAL = table1.EvalConfig(splits=("cmap.test", "ycb_novel.test"), hands=("barrett",), n_per_object=2,
+                         seeds=(0,), objects_limit=1, backends=("c",), nthread=2,
+                         realise=RealiseConfig(steps=4))
+CFG = T2.AblationConfig(train=TINY, eval=EVAL)
+
+
+def test_registry_configs_per_variant():
+    base = TINY
+    assert A.train_config(A.get("full"), base) == base          # the full model is the base itself
+    assert A.get("g256") is A.get("full")
+    nokin = A.train_config(A.get("nokin"), base)
+    assert nokin.encoder == "nokin" and F.encoder_path(nokin).name == "robot_encoder_nokin.msgpack"
+    euc = A.get("euclidean")
+    assert A.train_config(euc, base).fields == "euclidean"
+    r = A.eval_config(euc, EVAL, "x.msgpack").realise
+    assert (r.field, r.pen_nearest, r.steps) == ("euclidean", "euclidean", 4)     # base realise kept
+    assert A.eval_config(A.get("full"), EVAL, "x.msgpack").realise.field == "mahalanobis"
+    assert A.train_config(A.get("pointcloud"), base).data.objects == "pointcloud"
+    assert A.train_config(A.get("meshfit"), base).data.objects == "meshfit"
+    for g in (64, 128, 512):
+        c = A.train_config(A.get(f"g{g}"), base)
+        assert c.data.primitives_g == g and c.fields == "mahalanobis" and c.encoder == "full"
+        assert fd.config_primitives_path("o", c.data).parent.name == f"g{g}"
+    assert [v.name for v in A.select("g512,full")] == ["full", "g512"]
+    with pytest.raises(ValueError, match="unknown ablation variant"):
+        A.get("nope")
+    assert A.get("full").paper["cmap.test"][0] == 97.59 and not A.get("g64").paper
+
+
+def _fake_budget(root, names, g):
+    """A G-primitive set from the committed fits' first g (plumbing only, not a fit)."""
+    for n in names:
+        p, _ = gaussians.load_npz(fd.primitives_path(n))
+        gaussians.save_npz(root / f"g{g}" / f"{n}.npz", gaussians.Primitives(*(np.asarray(a)[:g] for a in p)),
+                           name=n)
+
+
+def test_primitives_of_another_budget_are_read_by_config(tmp_path):
+    _fake_budget(tmp_path, OBJECTS, 32)
+    prims = fd.load_primitives(list(OBJECTS), root=tmp_path, g=32)
+    assert prims.mu.shape == (2, 32, 3)
+    assert api.load_primitives(OBJECTS[0], g=32, root=tmp_path).mu.shape == (32, 3)
+    with pytest.raises(FileNotFoundError, match="gaussians budgets --budgets 64"):
+        fd.load_primitives([OBJECTS[0]], root=tmp_path, g=64)
+    base = dataclasses.replace(TINY, data=dataclasses.replace(TINY.data, primitives_root=str(tmp_path)))
+    with pytest.raises(FileNotFoundError, match="budgets --budgets 64"):     # before any training
+        T2.check_primitives(dataclasses.replace(CFG, train=base), [A.get("g64")])
+    cfg = A.train_config(A.get("g64"), base)
+    data = F.load_data(dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, primitives_g=32)))
+    assert data.prims.mu.shape[1] == 32
+
+
+def test_budgets_fit_one_object_and_resume(tmp_path):
+    from mango_jax.gaussians import cli
+    tiny = ["--config.render.size=16", "--config.render.n_views=4", "--config.render.tile=8",
+            "--config.render.tile_k=16", "--config.densify.iters=8", "--config.densify.capacity=128",
+            "--config.densify.init_points=48", "--config.densify.densify_from=2",
+            "--config.densify.densify_until=6", "--config.densify.densify_every=2",
+            "--config.densify.opa_warmup=2", "--config.refine.iters=4", "--config.refine.n_samples=512"]
+    args = ["budgets", "contactdb+cube_small", "--budgets", "64", "--out", str(tmp_path)] + tiny
+    assert cli.main(args) == 0
+    f = tmp_path / "g64" / "contactdb+cube_small.npz"
+    p, info = gaussians.load_npz(f)
+    assert p.means.shape == (64, 3) and info["meta"]["config"]["select"]["budget"] == 64
+    assert info["meta"]["n_filled"] == max(0, 64 - info["meta"]["n_active"])
+    mtime = f.stat().st_mtime_ns
+    t = time.perf_counter()
+    assert cli.main(args) == 0                                    # resumed: nothing refitted
+    assert f.stat().st_mtime_ns == mtime and time.perf_counter() - t < 30
+    assert cli.main(args[:-1] + ["--config.refine.n_samples=256"]) == 2     # another config refuses
+
+
+def test_driver_runs_two_variants_resumes_and_tabulates(tmp_path, capsys):
+    from mango_jax.eval import cli
+    out = tmp_path / "abl"
+    # full and nokin differ only in the encoder release: one compilation of each step serves both
+    status = T2.run(CFG, out, ["full", "nokin"], progress=False)
+    assert status == {"full": "done", "nokin": "done"}
+    for name in ("full", "nokin"):
+        assert T2.release_path(out, name).is_file()
+        z = np.load(table1.result_path(out / name / "eval", "barrett", "ycb_novel.test",
+                                       assets.split_objects("ycb_novel.test")[0], 0))
+        assert z["q"].shape == (2, 14) and z["success_c"].shape == (2,)
+    assert F.load_release(T2.release_path(out, "nokin")).cfg.encoder == "nokin"
+    runs = (out / "full" / "train_runs.jsonl").read_text().splitlines()
+    # resumed: nothing is trained or judged again
+    assert T2.run(T2.resolve_config(out), out, ["full", "nokin"], progress=False) == status
+    assert (out / "full" / "train_runs.jsonl").read_text().splitlines() == runs
+    T2.release_path(out, "nokin").unlink()          # judged in full: the release is not needed again
+    assert T2.run(T2.resolve_config(out), out, ["nokin"], progress=False) == {"nokin": "done"}
+    assert not T2.release_path(out, "nokin").exists()
+    with pytest.raises(ValueError, match="eval.n_per_object"):
+        T2.resolve_config(out, {"eval.n_per_object": "3"})
+    # the table: both rows, training time and the validation curve beside the success rates
+    t = T2.table(out)
+    assert list(t["variants"]) == ["full", "nokin"]
+    v = t["variants"]["nokin"]
+    assert v["encoder"] == "nokin" and v["train"]["wall_s"] > 0 and v["train"]["final_val"]["l_reg"] >= 0
+    cell = v["summary"]["cmap.test|c|nominal"]["seen_avg"]
+    assert cell["n_hands"] == 1 and 0 <= cell["mean"] <= 100
+    record = tmp_path / "rec.json"
+    assert cli.ablations_main(["table", "--out", str(out), "--record", str(record)]) == 0
+    md = capsys.readouterr().out
+    assert "| full | c |" in md and "| nokin | c |" in md and "89.14 / 77.53" in md
+    rec = json.loads(record.read_text())
+    assert len(rec["rows"]) == 2 and all(len(r) == len(rec["columns"]) for r in rec["rows"])
+    assert (out / "curves.png").stat().st_size > 1000
+
+
+def test_driver_stops_at_the_deadline(tmp_path):
+    status = T2.run(CFG, tmp_path, ["nokin"], deadline=time.monotonic() - 1, progress=False)
+    assert status == {"nokin": "training: no time left"} and not T2.release_path(tmp_path, "nokin").exists()
