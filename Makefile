@@ -5,10 +5,10 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OBJECT ?= contactdb+camera
 
-.PHONY: help install test demo assets hands objects gaussians sim pretrain train eval data baseline bench results clean
+.PHONY: help install test demo assets hands objects gaussians sim pretrain train eval ablations ablation-gaussians data baseline bench results clean
 
 help:
-	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | train | eval | data | bench"
+	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | train | eval | ablations | data | bench"
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -70,6 +70,24 @@ REPORT := --grasps $(GRASPS) --cache $(BASELINE) --report experiments/results/gr
 EVAL_ARGS ?=
 eval: $(STAMP)
 	$(BIN)/python -m mango_jax eval run --out runs/eval $(EVAL_ARGS) --baseline $(BASELINE) --markdown runs/eval/table1.md
+
+# Table II: every ablation variant (python -m mango_jax ablations list) trained with the Table I
+# release's schedule and judged with its protocol; runs what is missing (resumable; on a GPU see
+# experiments/device/ablations.sh), then regenerates the table, its record and the curves.
+# A folder of finished results (no releases, no checkpoints) regenerates without any work:
+# make ablations ABLATIONS_OUT=experiments/results/ablations
+ABLATIONS_OUT ?= runs/ablations
+ABLATION_ARGS ?=
+ablations: $(STAMP)
+	$(BIN)/python -m mango_jax ablations run --out $(ABLATIONS_OUT) --no-progress $(ABLATION_ARGS)
+	$(BIN)/python -m mango_jax ablations table --out $(ABLATIONS_OUT) --markdown $(ABLATIONS_OUT)/table2.md \
+	  --record experiments/results/records/table2.json --figure experiments/results/ablations_curves.png
+	$(BIN)/python -m mango_jax results --results experiments/RESULTS.md --records experiments/results/records
+
+# Primitives at G = 64 / 128 / 512 for the G variants (heavy: a GPU does it in one call,
+# experiments/device/ablation_gaussians.sh); the committed preset, so only G differs from G = 256.
+ablation-gaussians: $(STAMP)
+	$(BIN)/python -m mango_jax gaussians budgets --all --budgets 64,128,512 --preset cpu --out mango_jax/data/gaussians
 
 data: $(STAMP)
 	$(BIN)/python -m mango_jax data data --grasps $(GRASPS) --candidates $(CANDIDATES)

@@ -15,10 +15,13 @@ grasp (field data ``q0=nearest``), so the ceiling of a network trained that way.
 draws whose keypoints are nearest P(q*): it separates "the optimiser cannot travel around the
 object from a far start" from "it cannot realise the field from a near one".
 This is the ceiling of the method with a perfect field model.
+``--variant NAME`` (Table II, :mod:`mango_jax.eval.ablations`): that variant's primitive set (kind,
+G) and field kind (M* and the guidance), so each ablation's ceiling sits beside its success
+(``--out runs/ablations/NAME/oracle.json`` is read by ``python -m mango_jax ablations table``).
 
     python experiments/realise_oracle.py [--hands shadowhand,allegro,barrett] [--n 48]
         [--set steps=200 lr=0.1 ...] [--no-sim] [--out experiments/results/realise_oracle.json]
-        [--speed 64] [--restarts 4] [--init-pick 32]
+        [--speed 64] [--restarts 4] [--init-pick 32] [--variant euclidean]
 """
 from __future__ import annotations
 
@@ -83,7 +86,7 @@ def run_hand(name: str, objects: list[str], prims_all, n: int, cfg: RealiseConfi
     hg = fd.load_hand_grasps(hm, objects, fd.FieldDataConfig())
     rows = pick_rows(hg, n)
     kp = jax.jit(jax.vmap(lambda q: handmodel.keypoints(hm, q)))
-    mfield = jax.jit(jax.vmap(lambda p, pr: fields.field(p, pr)))
+    mfield = jax.jit(jax.vmap(lambda p, pr: fields.field(p, pr, cfg.field)))
     init = jax.jit(jax.vmap(lambda k, pr: handmodel.initial_q(k, hm, pr)))
     init_near = jax.jit(jax.vmap(lambda k, pr, qs: handmodel.initial_q(k, hm, pr, near=qs)))
     base = jax.random.key(seed)
@@ -191,6 +194,12 @@ def speed(name: str, objects: list[str], prims_all, cfg: RealiseConfig, batch: i
                 grasps_per_s=round(batch / dt, 2), ms_per_grasp_step=round(1e3 * dt / batch / max(cfg.steps, 1), 3))
 
 
+def ablations_eval_base():
+    """The Table II evaluation config (its realisation settings are the oracle's base)."""
+    from mango_jax.eval.table2 import AblationConfig
+    return AblationConfig().eval
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--hands", default=",".join(SEEN))
@@ -209,13 +218,23 @@ def main(argv=None):
                    help="diagnostic: q0 = the nearest to the true grasp of this many initial_q draws "
                         "(uses the answer; 1 = plain initial_q)")
     p.add_argument("--speed", type=int, default=0, help="also time a batch of this many grasps")
+    p.add_argument("--variant", default=None,
+                   help="an ablation variant (python -m mango_jax ablations list): its primitives and field")
+    p.add_argument("--primitives-root", default=None, help="root of the primitive sets (default: the package's)")
     p.add_argument("--out", default=None, help="JSON record (appended to a list with --append)")
     p.add_argument("--append", action="store_true")
     args = p.parse_args(argv)
-    cfg = RealiseConfig(**parse_set(args.set))
-    cfg.validate()
     objects = list(assets.split_objects(fd.TRAIN_SPLIT))
-    prims_all = fd.load_primitives(objects)
+    if args.variant:
+        from mango_jax.eval import ablations
+        v = ablations.get(args.variant)
+        cfg = ablations.eval_config(v, ablations_eval_base(), "").realise
+        cfg = dataclasses.replace(cfg, **parse_set(args.set))
+        prims_all = fd.load_primitives(objects, v.objects, args.primitives_root, v.g)
+    else:
+        cfg = RealiseConfig(**parse_set(args.set))
+        prims_all = fd.load_primitives(objects, root=args.primitives_root)
+    cfg.validate()
     hands_out = []
     for name in args.hands.split(","):
         r = run_hand(name, objects, prims_all, args.n, cfg, args.batch, args.seed, not args.no_sim,
@@ -230,7 +249,8 @@ def main(argv=None):
                config=dataclasses.asdict(cfg), split=fd.TRAIN_SPLIT, grasps="HandGrasps.val rows",
                q0=(f"handmodel.initial_q ({args.q0}), key fold_in(seed, row)" if args.init_pick <= 1 else
                    f"diagnostic: of {args.init_pick} initial_q draws the one nearest P(q*)"),
-               init_pick=args.init_pick, restarts=args.restarts, seed=args.seed, hands=hands_out)
+               init_pick=args.init_pick, restarts=args.restarts, seed=args.seed, variant=args.variant,
+               hands=hands_out)
     if args.speed:
         rec["speed"] = [speed(n, objects, prims_all, cfg, args.speed) for n in args.hands.split(",")]
         print(json.dumps(rec["speed"]), flush=True)

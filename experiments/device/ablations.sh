@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Run: run(command="VARIANTS=nokin,euclidean bash experiments/device/ablations.sh", carry=[".whl_slim", ".devassets"])
+# after `bash experiments/device/slim_wheels.sh` and `bash experiments/device/assets_pack.sh` here
+# (the G variants also need experiments/device/ablation_gaussians.sh's fits in the tree first).
+# Table II in one device call: `python -m mango_jax ablations run --out runs/ablations` for the
+# VARIANTS (comma-separated, registry order; empty = all) until END s: each variant is trained with
+# the Table I release's schedule and seeds (resumed from its checkpoint where one is there),
+# exported, then judged with the Table I protocol (C on the host's cores and MJX). ABL_ARGS: extra
+# arguments of the run (e.g. --config.eval.seeds=0 on a first pass; only on a new runs/ablations).
+# Returns (at most 8 files):
+#   ablations.tgz        runs/ablations without checkpoints and releases (configs, metrics, training
+#                        rows, eval results, table2.md): here `tar xzf ablations.tgz -C runs`
+#   release_<v>.msgpack  releases whose evaluation is not finished: runs/ablations/<v>/release.msgpack
+#   ckpt_<v>.tgz.part*   the latest checkpoint of a training that did not finish:
+#                        `cat ckpt_<v>.tgz.part* | tar xz -C runs/ablations/<v>/train`
+#   device.txt, logs.tgz
+# Resumable: on the same warm machine runs/ablations is still there; on a fresh one carry what a
+# variant in progress needs (runs/ablations/config.json and runs/ablations/<v>; a checkpoint is
+# ~16 MB, a release 5.5 MB, so mind the 64 MiB a call takes).
+set -uo pipefail
+[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+source experiments/device/assets_unpack.sh   # the judges and primitives need the meshes
+END=${END:-560}; VARIANTS=${VARIANTS:-}; A=runs/ablations
+t0=$(date +%s)
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
+git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt; nproc >> $OUT/device.txt
+L=/tmp/logs; mkdir -p $L $A
+finish() {
+  cp $A/table2.md $L/ 2>/dev/null
+  tar czf $OUT/ablations.tgz --exclude=checkpoints --exclude=checkpoints.damaged --exclude='*.msgpack' -C runs ablations
+  # releases still needed by an unfinished evaluation, then an unfinished training's checkpoint
+  python3 - $A "$VARIANTS" > /tmp/abl_state.txt <<'P'
+import sys
+from pathlib import Path
+from mango_jax.eval import ablations as A, table1, table2 as T2
+out = Path(sys.argv[1])
+if (out / "config.json").is_file():
+    cfg = T2.resolve_config(out)
+    for v in A.select(sys.argv[2]):
+        d, rel = out / v.name, T2.release_path(out, v.name)
+        if rel.is_file() and table1.missing_jobs(A.eval_config(v, cfg.eval, rel), d / "eval"):
+            print("release", v.name)
+        elif not rel.is_file() and (d / "train" / "checkpoints").is_dir():
+            print("ckpt", v.name)
+P
+  n=0
+  while read -r kind v; do
+    if [ "$kind" = release ] && [ $n -lt 3 ]; then cp $A/$v/release.msgpack $OUT/release_$v.msgpack; n=$((n + 1)); fi
+    if [ "$kind" = ckpt ] && [ ! -e $OUT/ckpt.done ]; then
+      last=$(ls $A/$v/train/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -1)
+      tar czf - -C $A/$v/train checkpoints/$last | split -b 15M - $OUT/ckpt_$v.tgz.part
+      touch $OUT/ckpt.done
+    fi
+  done < /tmp/abl_state.txt
+  rm -f $OUT/ckpt.done
+  tar czf $OUT/logs.tgz -C /tmp logs
+  echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+}
+trap finish EXIT
+# The run stops starting work at its deadline (training ends with a checkpoint, the export and
+# the table still fit); SIGINT is the fallback: a training saves a checkpoint, results are atomic.
+LEFT=$(( END - ($(date +%s) - t0) - 50 ))
+timeout -s INT -k 20 $(( LEFT + 30 )) python3 -m mango_jax ablations run --out $A --variants "$VARIANTS" \
+  --deadline-s $LEFT --no-progress ${ABL_ARGS:-} > $L/run.log 2>&1
+echo "ablations run rc $? after $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+grep -E '^(ablations:|train:|step |\{)' $L/run.log | cut -c1-400 | tail -n 30
+python3 -m mango_jax ablations table --out $A > $L/table.log 2>&1 || tail -n 5 $L/table.log
+grep -v Warn $L/table.log | head -n 30
