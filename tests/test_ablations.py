@@ -119,6 +119,10 @@ def test_driver_runs_two_variants_resumes_and_tabulates(tmp_path, capsys):
     assert v["encoder"] == "nokin" and v["train"]["wall_s"] > 0 and v["train"]["final_val"]["l_reg"] >= 0
     cell = v["summary"]["cmap.test|c|nominal"]["seen_avg"]
     assert cell["n_hands"] == 1 and 0 <= cell["mean"] <= 100
+    oracle = {"hands": [{"hand": "barrett", "n": 2, "kp_err_mm": {"mean": 4.0},
+                         "sim": {"success_rate": 0.5, "success_rate_q_star": 1.0}}]}
+    (out / "nokin" / "oracle.json").write_text(json.dumps(oracle))   # realise_oracle.py --variant's record
+    assert T2.table(out)["variants"]["nokin"]["oracle"]["success"] == 50.0
     record = tmp_path / "rec.json"
     assert cli.ablations_main(["table", "--out", str(out), "--record", str(record)]) == 0
     md = capsys.readouterr().out
@@ -131,3 +135,20 @@ def test_driver_runs_two_variants_resumes_and_tabulates(tmp_path, capsys):
 def test_driver_stops_at_the_deadline(tmp_path):
     status = T2.run(CFG, tmp_path, ["nokin"], deadline=time.monotonic() - 1, progress=False)
     assert status == {"nokin": "training: no time left"} and not T2.release_path(tmp_path, "nokin").exists()
+
+
+def test_ordering_notes_name_the_pairs_the_paper_orders_otherwise():
+    cell = lambda m: {"seen_avg": {"mean": m, "std": 0.0, "n_hands": 3, "of_hands": 3, "complete": True}}
+    v = lambda name, m: dict(paper=A.get(name).paper, fields="mahalanobis", oracle=None,
+                             train={"final_val": {"contact_err": 1.5}}, summary={"cmap.test|c|nominal": cell(m)})
+    t = dict(splits=["cmap.test"], backends=["c"],
+             variants={"full": v("full", 60.0), "nokin": v("nokin", 50.0), "meshfit": v("meshfit", 55.0)})
+    notes = T2.ordering_notes(t)        # the paper has nokin 89.14 above meshfit 84.16
+    assert len(notes) == 1 and notes[0].startswith("cmap.test seen avg (c): meshfit 55.0 above nokin 50.0")
+    assert "val contact err 1.5" in notes[0] and "no oracle run" in notes[0]
+
+
+def test_eval_phase_waits_for_a_release(tmp_path):
+    assert T2.run(CFG, tmp_path, "nokin", phase="eval", progress=False) == {"nokin": "not trained"}
+    with pytest.raises(ValueError, match="phase"):
+        T2.run(CFG, tmp_path, "nokin", phase="both")

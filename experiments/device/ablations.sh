@@ -6,7 +6,8 @@
 # VARIANTS (comma-separated, registry order; empty = all) until END s: each variant is trained with
 # the Table I release's schedule and seeds (resumed from its checkpoint where one is there),
 # exported, then judged with the Table I protocol (C on the host's cores and MJX). ABL_ARGS: extra
-# arguments of the run (e.g. --config.eval.seeds=0 on a first pass; only on a new runs/ablations).
+# arguments of the run (e.g. --phase train: every release first; --config.eval.seeds=0 on a first
+# pass, seeds added later keep the results; --config.* only on a new runs/ablations).
 # Returns (at most 8 files):
 #   ablations.tgz        runs/ablations without checkpoints and releases (configs, metrics, training
 #                        rows, eval results, table2.md): here `tar xzf ablations.tgz -C runs`

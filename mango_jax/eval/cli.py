@@ -98,6 +98,8 @@ def ablations_main(argv: list[str] | None = None) -> int:
                         "Table I's model); 'none' = the trainer's defaults")
     p.add_argument("--deadline-s", type=float, default=0.0,
                    help="run: start no training or evaluation after this many seconds (0 = none)")
+    p.add_argument("--phase", choices=T2.PHASES, default="all",
+                   help="run: all (train then evaluate each variant), train (releases only), eval")
     p.add_argument("--reserve-s", type=float, default=60.0,
                    help="run: seconds kept before the deadline for the release export")
     p.add_argument("--markdown", default=None, help="also write the table to this file")
@@ -124,7 +126,8 @@ def ablations_main(argv: list[str] | None = None) -> int:
             cfg = T2.resolve_config(out, overrides, sched)
             deadline = time.monotonic() + args.deadline_s if args.deadline_s > 0 else None
             print(json.dumps(T2.run(cfg, out, args.variants or None, deadline=deadline,
-                                    progress=not args.no_progress, reserve_s=args.reserve_s)), flush=True)
+                                    progress=not args.no_progress, reserve_s=args.reserve_s,
+                                    phase=args.phase)), flush=True)
         elif overrides:
             raise ValueError("table takes no --config overrides (it reads OUT/config.json)")
         if not (out / "config.json").is_file():

@@ -118,8 +118,6 @@ def validate(cfg: AblationConfig) -> AblationConfig:
         raise ValueError(f"the base training config must be the full model's; it has {bad}")
     field_train.validate(cfg.train)
     table1.validate(cfg.eval)
-    if cfg.full_release and not Path(cfg.full_release).is_file():
-        raise ValueError(f"config full_release={cfg.full_release!r} is not a file")
     return cfg
 
 
@@ -159,11 +157,19 @@ def train_variant(cfg: AblationConfig, out: Path, v: A.Variant, deadline: float 
     return summary
 
 
+PHASES = ("all", "train", "eval")
+
+
 def run(cfg: AblationConfig, out: str | Path, variants: list[str] | str | None = None,
-        deadline: float | None = None, progress: bool = True, reserve_s: float = 60.0) -> dict:
+        deadline: float | None = None, progress: bool = True, reserve_s: float = 60.0,
+        phase: str = "all") -> dict:
     """Train, export and evaluate every selected variant that lacks it, in registry order;
-    stops at ``deadline`` (time.monotonic()). Returns {variant: status}."""
+    stops at ``deadline`` (time.monotonic()). ``phase`` "train" only trains and exports (every
+    release first, e.g. on a short budget), "eval" only evaluates the releases there.
+    Returns {variant: status}."""
     out = Path(out)
+    if phase not in PHASES:
+        raise ValueError(f"phase {phase!r}; valid: {PHASES}")
     validate(cfg)
     vs = A.select(variants)
     ev_dir = lambda v: variant_dir(out, v.name) / "eval"
@@ -178,7 +184,12 @@ def run(cfg: AblationConfig, out: str | Path, variants: list[str] | str | None =
         ev = ev_dir(v)
         # a variant judged in full needs no release (results copied without it are final)
         if not rel.is_file() and table1.missing_jobs(ecfg, ev):
+            if phase == "eval":
+                status[v.name] = "not trained"
+                continue
             if v.name == "full" and cfg.full_release:
+                if not Path(cfg.full_release).is_file():
+                    raise FileNotFoundError(f"config full_release={cfg.full_release!r} is not a file")
                 variant_dir(out, v.name).mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(cfg.full_release, rel)
             else:
@@ -187,6 +198,9 @@ def run(cfg: AblationConfig, out: str | Path, variants: list[str] | str | None =
                     status[v.name] = "training: no time left" if s is None else \
                         f"training: step {s['step']} of {s['total_steps']} ({s['stopped']})"
                     break
+        if phase == "train":
+            status[v.name] = "trained"
+            continue
         stats = table1.run(ecfg, ev, progress=progress, deadline=deadline)
         status[v.name] = "eval stopped at the deadline" if stats.get("stopped") else "done"
         print(f"ablations: {v.name}: {status[v.name]} {json.dumps(stats)}", flush=True)
