@@ -107,9 +107,14 @@ def test_driver_runs_two_variants_resumes_and_tabulates(tmp_path, capsys):
     # resumed: nothing is trained or judged again
     assert T2.run(T2.resolve_config(out), out, ["full", "nokin"], progress=False) == status
     assert (out / "full" / "train_runs.jsonl").read_text().splitlines() == runs
+    # a judge missing from a finished file is added to it (e.g. MJX after a C-only pass)
+    f = table1.result_path(out / "nokin" / "eval", "barrett", "cmap.test", assets.split_objects("cmap.test")[0], 0)
+    arrays = dict(np.load(f))
+    np.savez(f, **{k: a for k, a in arrays.items() if not k.endswith("_c")})
     T2.release_path(out, "nokin").unlink()          # judged in full: the release is not needed again
     assert T2.run(T2.resolve_config(out), out, ["nokin"], progress=False) == {"nokin": "done"}
     assert not T2.release_path(out, "nokin").exists()
+    np.testing.assert_array_equal(np.load(f)["success_c"], arrays["success_c"])
     with pytest.raises(ValueError, match="eval.n_per_object"):
         T2.resolve_config(out, {"eval.n_per_object": "3"})
     # the table: both rows, training time and the validation curve beside the success rates

@@ -17,7 +17,8 @@
 #   device.txt, logs.tgz
 # Resumable: on the same warm machine runs/ablations is still there; on a fresh one carry what a
 # variant in progress needs (runs/ablations/config.json and runs/ablations/<v>; a checkpoint is
-# ~16 MB, a release 5.5 MB, so mind the 64 MiB a call takes).
+# ~16 MB, a release 5.5 MB, so mind the 64 MiB a call takes). ORACLE=1 adds each variant's
+# realisation oracle (experiments/realise_oracle.py --variant) after the run.
 set -uo pipefail
 [ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
@@ -61,10 +62,23 @@ P
 trap finish EXIT
 # The run stops starting work at its deadline (training ends with a checkpoint, the export and
 # the table still fit); SIGINT is the fallback: a training saves a checkpoint, results are atomic.
-LEFT=$(( END - ($(date +%s) - t0) - 50 ))
+ORACLE_S=${ORACLE_S:-$([ "${ORACLE:-0}" = 1 ] && echo 150 || echo 0)}   # kept for the oracles
+LEFT=$(( END - ($(date +%s) - t0) - 50 - ORACLE_S ))
 timeout -s INT -k 20 $(( LEFT + 30 )) python3 -m mango_jax ablations run --out $A --variants "$VARIANTS" \
   --deadline-s $LEFT --no-progress ${ABL_ARGS:-} > $L/run.log 2>&1
 echo "ablations run rc $? after $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
 grep -E '^(ablations:|train:|step |\{)' $L/run.log | cut -c1-400 | tail -n 30
+# ORACLE=1: each variant's realisation ceiling (M* of its primitives and field, validation grasps,
+# C judge) where it has none yet, in what is left of the call (python -m mango_jax ablations table
+# shows it beside the success rates).
+if [ "${ORACLE:-0}" = 1 ]; then
+  for v in $(python3 -c "from mango_jax.eval import ablations as A; print(' '.join(v.name for v in A.select('$VARIANTS')))"); do
+    rem=$(( END - ($(date +%s) - t0) - 40 )); [ $rem -gt 60 ] || break
+    [ -f $A/$v/oracle.json ] && continue
+    mkdir -p $A/$v
+    timeout $rem python3 experiments/realise_oracle.py --variant $v --n ${ORACLE_N:-48} --out $A/$v/oracle.json \
+      > $L/oracle_$v.log 2>&1; echo "oracle $v rc $? at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+  done
+fi
 python3 -m mango_jax ablations table --out $A > $L/table.log 2>&1 || tail -n 5 $L/table.log
 grep -v Warn $L/table.log | head -n 30

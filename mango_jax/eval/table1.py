@@ -90,6 +90,47 @@ def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) ->
     return n
 
 
+def _judge(cfg: EvalConfig, scene, q: np.ndarray, b: str) -> dict:
+    """The result-file arrays of one judge: success, penetration, seconds (and robust labels)."""
+    t = time.perf_counter()
+    arrays = {}
+    if cfg.robust:   # the variants run on the nominal successes only (the rest cannot be robust)
+        rr = sim.evaluate_robust(scene, None, q, backend=b, nthread=cfg.nthread or None, prune=True)
+        r = rr.nominal
+        arrays[f"robust_{b}"] = rr.robust
+    else:
+        r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
+    arrays[f"success_{b}"] = r.success
+    arrays[f"penetration_{b}"] = r.penetration.astype(np.float32)
+    arrays[f"sim_seconds_{b}"] = np.float64(time.perf_counter() - t)
+    return arrays
+
+
+def add_judges(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True,
+               deadline: float | None = None) -> int:
+    """Judge result files by the backends of ``cfg`` they lack (a judge added later, e.g. MJX
+    after a C-only pass: the same grasps, no new synthesis); returns how many files changed."""
+    from tqdm import tqdm
+    n = 0
+    for hand, split, obj, seed in tqdm(jobs, disable=not progress, dynamic_ncols=True, desc="judges"):
+        if deadline is not None and time.monotonic() > deadline:
+            break
+        path = result_path(out, hand, split, obj, seed)
+        with np.load(path) as z:
+            missing = [b for b in cfg.backends if f"success_{b}" not in z]
+            if not missing or str(z["sim_config"]) != sim_signature():
+                continue
+            arrays = dict(z)
+        scene = sim.make_scene(hand, obj)
+        for b in missing:
+            arrays.update(_judge(cfg, scene, arrays["q"], b))
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        atomic_write(path, buf.getvalue())
+        n += 1
+    return n
+
+
 def validate(cfg: EvalConfig) -> EvalConfig:
     """Raise ValueError on a config that cannot run (before anything is written)."""
     for b in cfg.backends:
@@ -116,14 +157,19 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
     # Files judged before robust=true was asked for get their robust labels (no new synthesis).
-    rejudged = add_robust(cfg, out, [j for j in jobs if j not in todo], progress) if cfg.robust else 0
+    done_jobs = [j for j in jobs if j not in todo]
+    rejudged = add_robust(cfg, out, done_jobs, progress) if cfg.robust else 0
+    judged = add_judges(cfg, out, done_jobs, progress, deadline)
+    extra = dict(rejudged=rejudged, **({"judged": judged} if judged else {}))
+    if deadline is not None and time.monotonic() > deadline:
+        extra["stopped"] = "deadline"     # judging may have been cut short too
     if not todo:
-        return dict(jobs=len(jobs), done=0, rejudged=rejudged)
+        return dict(jobs=len(jobs), done=0, **extra)
     fm = field_train.load_release(cfg.release or field_train.RELEASE)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
     rcfg = dataclasses.replace(cfg.realise, field=fm.cfg.fields)
     fm_jit = field_train.for_jit(fm)    # one compilation per hand for releases of one architecture
-    stats = dict(jobs=len(jobs), done=0, synth_s=0.0, judge_s=0.0)
+    stats = dict(jobs=len(jobs), done=0, synth_s=0.0, judge_s=0.0, **extra)
     bar = tqdm(todo, disable=not progress, dynamic_ncols=True, desc="eval")
     cur = (None, None)
     for hand, split, obj, seed in bar:
@@ -149,15 +195,7 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float
                       sim_config=np.asarray(sim_signature()))
         for b in cfg.backends:
             t = time.perf_counter()
-            if cfg.robust:   # the variants run on the nominal successes only (the rest cannot be robust)
-                rr = sim.evaluate_robust(scene, None, q, backend=b, nthread=cfg.nthread or None, prune=True)
-                r = rr.nominal
-                arrays[f"robust_{b}"] = rr.robust
-            else:
-                r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
-            arrays[f"success_{b}"] = r.success
-            arrays[f"penetration_{b}"] = r.penetration.astype(np.float32)
-            arrays[f"sim_seconds_{b}"] = np.float64(time.perf_counter() - t)
+            arrays.update(_judge(cfg, scene, q, b))
             stats["judge_s"] += time.perf_counter() - t
         buf = io.BytesIO()
         np.savez(buf, **arrays)

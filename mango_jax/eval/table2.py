@@ -390,7 +390,7 @@ def plot_curves(t: dict, path: str | Path) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    kinds = sorted({v["fields"] for v in t["variants"].values()})
+    kinds = sorted({v["fields"] for v in t["variants"].values()}) or ["mahalanobis"]
     fig, axes = plt.subplots(1, len(kinds), figsize=(6 * len(kinds), 4.2), squeeze=False)
     for ax, kind in zip(axes[0], kinds):
         for name, v in t["variants"].items():
@@ -404,7 +404,8 @@ def plot_curves(t: dict, path: str | Path) -> Path:
         ax.set_ylabel(f"val L_reg ({kind} field; dashed: prior z)")
         ax.set_title(f"{kind} fields")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.lines:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
