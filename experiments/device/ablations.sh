@@ -64,6 +64,7 @@ trap finish EXIT
 # the table still fit); SIGINT is the fallback: a training saves a checkpoint, results are atomic.
 ORACLE_S=${ORACLE_S:-$([ "${ORACLE:-0}" = 1 ] && echo 150 || echo 0)}   # kept for the oracles
 LEFT=$(( END - ($(date +%s) - t0) - 50 - ORACLE_S ))
+[ $LEFT -gt 60 ] || LEFT=60     # --deadline-s 0 would mean none
 timeout -s INT -k 20 $(( LEFT + 30 )) python3 -m mango_jax ablations run --out $A --variants "$VARIANTS" \
   --deadline-s $LEFT --no-progress ${ABL_ARGS:-} > $L/run.log 2>&1
 echo "ablations run rc $? after $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt

@@ -3,7 +3,8 @@
 Per (hand, split, object, seed): ``n_per_object`` grasps by :func:`mango_jax.api.synthesize` (one
 compilation per hand), judged by every backend in ``backends`` (MuJoCo C on CPU threads; MJX where a
 GPU is), written atomically to ``<out>/<hand>/<split>/<object>_s<seed>.npz``; existing files are
-skipped, so a killed run resumes. :func:`table` reads them back: success mean +- std over seeds (the
+skipped, so a killed run resumes; a judge (backend) or the robust labels asked for later are added to
+the finished files (same grasps). :func:`table` reads them back: success mean +- std over seeds (the
 mean over objects per seed), diversity (std of each joint over successes, averaged over joints, rad),
 penetration at the predicted pose (mm), synthesis time per grasp and grasps/s.
 
