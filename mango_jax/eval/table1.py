@@ -3,7 +3,8 @@
 Per (hand, split, object, seed): ``n_per_object`` grasps by :func:`mango_jax.api.synthesize` (one
 compilation per hand), judged by every backend in ``backends`` (MuJoCo C on CPU threads; MJX where a
 GPU is), written atomically to ``<out>/<hand>/<split>/<object>_s<seed>.npz``; existing files are
-skipped, so a killed run resumes. :func:`table` reads them back: success mean +- std over seeds (the
+skipped, so a killed run resumes; a judge (backend) or the robust labels asked for later are added to
+the finished files (same grasps). :func:`table` reads them back: success mean +- std over seeds (the
 mean over objects per seed), diversity (std of each joint over successes, averaged over joints, rad),
 penetration at the predicted pose (mm), synthesis time per grasp and grasps/s.
 
@@ -57,6 +58,17 @@ def result_path(out: Path, hand: str, split: str, obj: str, seed: int) -> Path:
     return Path(out) / hand / split / f"{obj}_s{seed}.npz"
 
 
+def eval_jobs(cfg: EvalConfig) -> list[tuple[str, str, str, int]]:
+    """Every (hand, split, object, seed) of the protocol."""
+    return [(h, s, o, seed) for h in eval_hands(cfg) for s in cfg.splits
+            for o in assets.split_objects(s)[:cfg.objects_limit or None] for seed in cfg.seeds]
+
+
+def missing_jobs(cfg: EvalConfig, out: Path) -> list[tuple[str, str, str, int]]:
+    """The jobs without a result file in ``out`` (none: nothing to synthesise, no release read)."""
+    return [j for j in eval_jobs(cfg) if not result_path(out, *j).is_file()]
+
+
 def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) -> int:
     """Add robust labels (``robust_<backend>``) to result files that lack them; returns how many."""
     from tqdm import tqdm
@@ -79,6 +91,47 @@ def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) ->
     return n
 
 
+def _judge(cfg: EvalConfig, scene, q: np.ndarray, b: str) -> dict:
+    """The result-file arrays of one judge: success, penetration, seconds (and robust labels)."""
+    t = time.perf_counter()
+    arrays = {}
+    if cfg.robust:   # the variants run on the nominal successes only (the rest cannot be robust)
+        rr = sim.evaluate_robust(scene, None, q, backend=b, nthread=cfg.nthread or None, prune=True)
+        r = rr.nominal
+        arrays[f"robust_{b}"] = rr.robust
+    else:
+        r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
+    arrays[f"success_{b}"] = r.success
+    arrays[f"penetration_{b}"] = r.penetration.astype(np.float32)
+    arrays[f"sim_seconds_{b}"] = np.float64(time.perf_counter() - t)
+    return arrays
+
+
+def add_judges(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True,
+               deadline: float | None = None) -> int:
+    """Judge result files by the backends of ``cfg`` they lack (a judge added later, e.g. MJX
+    after a C-only pass: the same grasps, no new synthesis); returns how many files changed."""
+    from tqdm import tqdm
+    n = 0
+    for hand, split, obj, seed in tqdm(jobs, disable=not progress, dynamic_ncols=True, desc="judges"):
+        if deadline is not None and time.monotonic() > deadline:
+            break
+        path = result_path(out, hand, split, obj, seed)
+        with np.load(path) as z:
+            missing = [b for b in cfg.backends if f"success_{b}" not in z]
+            if not missing or str(z["sim_config"]) != sim_signature():
+                continue
+            arrays = dict(z)
+        scene = sim.make_scene(hand, obj)
+        for b in missing:
+            arrays.update(_judge(cfg, scene, arrays["q"], b))
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        atomic_write(path, buf.getvalue())
+        n += 1
+    return n
+
+
 def validate(cfg: EvalConfig) -> EvalConfig:
     """Raise ValueError on a config that cannot run (before anything is written)."""
     for b in cfg.backends:
@@ -92,40 +145,50 @@ def validate(cfg: EvalConfig) -> EvalConfig:
     return cfg
 
 
-def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
-    """Synthesise and judge every missing (hand, split, object, seed); returns counts and times."""
+def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float | None = None) -> dict:
+    """Synthesise and judge every missing (hand, split, object, seed); returns counts and times.
+    ``deadline`` (time.monotonic()): start no job after it (stats["stopped"] = "deadline")."""
     from tqdm import tqdm
     from mango_jax.train import field as field_train
 
     out = Path(out)
     validate(cfg)
-    jobs = [(h, s, o, seed) for h in eval_hands(cfg) for s in cfg.splits
-            for o in assets.split_objects(s)[:cfg.objects_limit or None] for seed in cfg.seeds]
-    todo = [j for j in jobs if not result_path(out, *j).is_file()]
+    jobs = eval_jobs(cfg)
+    todo = missing_jobs(cfg, out)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
     # Files judged before robust=true was asked for get their robust labels (no new synthesis).
-    rejudged = add_robust(cfg, out, [j for j in jobs if j not in todo], progress) if cfg.robust else 0
+    done_jobs = [j for j in jobs if j not in todo]
+    rejudged = add_robust(cfg, out, done_jobs, progress) if cfg.robust else 0
+    judged = add_judges(cfg, out, done_jobs, progress, deadline)
+    extra = dict(rejudged=rejudged, **({"judged": judged} if judged else {}))
+    if deadline is not None and time.monotonic() > deadline:
+        extra["stopped"] = "deadline"     # judging may have been cut short too
     if not todo:
-        return dict(jobs=len(jobs), done=0, rejudged=rejudged)
+        return dict(jobs=len(jobs), done=0, **extra)
     fm = field_train.load_release(cfg.release or field_train.RELEASE)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
     rcfg = dataclasses.replace(cfg.realise, field=fm.cfg.fields)
-    stats = dict(jobs=len(jobs), done=0, synth_s=0.0, judge_s=0.0)
+    fm_jit = field_train.for_jit(fm)    # one compilation per hand for releases of one architecture
+    stats = dict(jobs=len(jobs), done=0, synth_s=0.0, judge_s=0.0, **extra)
     bar = tqdm(todo, disable=not progress, dynamic_ncols=True, desc="eval")
     cur = (None, None)
     for hand, split, obj, seed in bar:
+        if deadline is not None and time.monotonic() > deadline:
+            stats["stopped"] = "deadline"
+            break
         bar.set_postfix_str(f"{hand} {obj} s{seed}")
         if cur[0] != hand:
             hm = handmodel.hand_model(hand)
             cur = (hand, None)
         if cur[1] != obj:
-            prims = api.load_primitives(obj, fm.cfg.data.objects)
+            d = fm.cfg.data     # the release's primitive set (kind, G, root)
+            prims = api.load_primitives(obj, d.objects, d.primitives_g, d.primitives_root or None)
             scene = sim.make_scene(hand, obj)
             cur = (hand, obj)
         key = jax.random.fold_in(jax.random.key(seed), stable_seed("eval", hand, obj) % (2**31))
         t = time.perf_counter()
-        q, _ = synth(fm, hm, prims, key, n=cfg.n_per_object, cfg=rcfg)
+        q, _ = synth(fm_jit, hm, prims, key, n=cfg.n_per_object, cfg=rcfg)
         q = np.asarray(jax.block_until_ready(q))
         t_synth = time.perf_counter() - t
         arrays = dict(q=q.astype(np.float32), synth_seconds=np.float64(t_synth),
@@ -133,15 +196,7 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True) -> dict:
                       sim_config=np.asarray(sim_signature()))
         for b in cfg.backends:
             t = time.perf_counter()
-            if cfg.robust:   # the variants run on the nominal successes only (the rest cannot be robust)
-                rr = sim.evaluate_robust(scene, None, q, backend=b, nthread=cfg.nthread or None, prune=True)
-                r = rr.nominal
-                arrays[f"robust_{b}"] = rr.robust
-            else:
-                r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
-            arrays[f"success_{b}"] = r.success
-            arrays[f"penetration_{b}"] = r.penetration.astype(np.float32)
-            arrays[f"sim_seconds_{b}"] = np.float64(time.perf_counter() - t)
+            arrays.update(_judge(cfg, scene, q, b))
             stats["judge_s"] += time.perf_counter() - t
         buf = io.BytesIO()
         np.savez(buf, **arrays)
@@ -181,7 +236,8 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                 robust = {}
                 if len(per_obj_r) == len(per_obj):      # robust only where every object has it
                     r_seed = 100 * np.mean(per_obj_r, axis=0)
-                    robust = dict(robust_mean=float(r_seed.mean()), robust_std=float(r_seed.std()))
+                    robust = dict(robust_mean=float(r_seed.mean()), robust_std=float(r_seed.std()),
+                                  robust_per_seed=r_seed.tolist())
                 res[(hand, split, b)] = dict(
                     **robust,
                     mean=float(per_seed.mean()), std=float(per_seed.std()), per_seed=per_seed.tolist(),

@@ -92,6 +92,8 @@ def validate(cfg: FieldTrainConfig) -> FieldTrainConfig:
         raise ValueError(f"config data.q0={cfg.data.q0!r}; valid: {fd.Q0_PAIRINGS}")
     if cfg.data.objects not in fd.OBJECT_KINDS:
         raise ValueError(f"config data.objects={cfg.data.objects!r}; valid: {sorted(fd.OBJECT_KINDS)}")
+    if cfg.data.primitives_g < 0:
+        raise ValueError(f"config data.primitives_g={cfg.data.primitives_g} must be >= 0 (0 = committed G)")
     if cfg.encoder not in ENCODERS and not Path(cfg.encoder).is_file():
         raise ValueError(f"config encoder={cfg.encoder!r}: neither {sorted(ENCODERS)} nor a release file")
     if cfg.net.d % cfg.net.heads:
@@ -130,7 +132,8 @@ def load_data(cfg: FieldTrainConfig) -> FieldData:
     names = check_split_hands(list(cfg.train_hands) or assets.split_hands(cfg.hands_split),
                               cfg.hands_split, "unseen hands are never trained on")
     objects = check_object_names(list(cfg.train_objects) or assets.split_objects(fd.TRAIN_SPLIT))
-    prims = fd.load_primitives(objects, cfg.data.objects)
+    prims = fd.load_primitives(objects, cfg.data.objects, cfg.data.primitives_root or None,
+                               cfg.data.primitives_g)
     hms = [handmodel.hand_model(n) for n in names]
     grasps = [fd.load_hand_grasps(hm, objects, cfg.data) for hm in hms]
     enc_cfg, enc_params = pretrain.load_release(encoder_path(cfg))
@@ -270,10 +273,24 @@ def _finish(acc: dict) -> dict:
                 contact_pairs=acc.get("contact_n", 0.0), grasps=int(acc.get("n", 0)))
 
 
+# Fields no jitted function reads (data and encoder enter as arrays; data.init is read by
+# synthesis, so it stays): with the resumable ones they are at their defaults in the static key.
+_NOT_TRACED = {"encoder", "seed", "hands_split", "train_hands", "train_objects"}
+
+
 def model_config(cfg: FieldTrainConfig) -> FieldTrainConfig:
-    """cfg with the resumable fields at their defaults: the static key of the compiled steps."""
+    """cfg with the fields the compiled steps never read at their defaults: their static key, so
+    runs that differ only there (a resumed run's time limit, another encoder release or primitive
+    set of the same G: ablation variants) share one compilation."""
     d = FieldTrainConfig()
-    return dataclasses.replace(cfg, **{k: getattr(d, k) for k in _RESUMABLE})
+    data = dataclasses.replace(d.data, init=cfg.data.init)
+    return dataclasses.replace(cfg, data=data, **{k: getattr(d, k) for k in _RESUMABLE | _NOT_TRACED})
+
+
+def for_jit(fm: "FieldModel") -> "FieldModel":
+    """``fm`` with its static parts reduced to what compiled code reads (model_config, no
+    metadata): releases of one architecture then share a compilation of ``api.synthesize``."""
+    return fm.replace(cfg=model_config(fm.cfg), meta_json="{}")
 
 
 # ------------------------------------------------------------------------------------ loop
