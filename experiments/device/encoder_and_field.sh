@@ -17,20 +17,7 @@ t0=$(date +%s)
 # and exported inside this call (a release even if no second call gets a machine). ENCODER=1: both.
 ENCODER=${ENCODER:-0}
 if [ "$ENCODER" = 1 ]; then
-ARGS="--no-progress --config.time_limit_s=${ENC_TL:-330}"
-XLA_PYTHON_CLIENT_MEM_FRACTION=0.45 python3 -m mango_jax pretrain train --workdir runs/pretrain $ARGS > $L/train_kin.log 2>&1 &
-p1=$!
-XLA_PYTHON_CLIENT_MEM_FRACTION=0.45 python3 -m mango_jax pretrain train --workdir runs/pretrain_nokin --config.no_kin=true $ARGS > $L/train_nokin.log 2>&1 &
-p2=$!
-wait $p1; wait $p2
-echo "encoder train wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
-tail -n 1 $L/train_kin.log $L/train_nokin.log | cut -c1-400
-python3 -m mango_jax pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin --out $OUT/pretrain_eval.json 2>&1 | grep -v Warn | tee $L/eval.log
-python3 -m mango_jax pretrain export --workdir runs/pretrain --out $OUT/robot_encoder.msgpack
-python3 -m mango_jax pretrain export --workdir runs/pretrain_nokin --out $OUT/robot_encoder_nokin.msgpack
-cp $OUT/robot_encoder.msgpack $OUT/robot_encoder_nokin.msgpack mango_jax/data/
-for r in pretrain pretrain_nokin; do cp runs/$r/metrics.jsonl $L/metrics_$r.jsonl; done
-echo "encoder done at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+ENC_TL=${ENC_TL:-330} source experiments/device/encoders.sh
 fi
 # Field model: time 120 steps, then size the run to FIELD_S seconds.
 # FIELD_S=auto: whatever is left of this call (training ends by ~550 s) after a ~45 s timing run.

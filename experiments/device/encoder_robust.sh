@@ -41,19 +41,7 @@ while IFS= read -r line; do
   j=$((j + 1))
 done < /tmp/shares.txt
 # GPU: encoder v2 pair.
-ARGS="--no-progress --config.time_limit_s=${ENC_TL:-300}"
-XLA_PYTHON_CLIENT_MEM_FRACTION=0.4 python3 -m mango_jax pretrain train --workdir runs/pretrain $ARGS > $L/train_kin.log 2>&1 &
-p1=$!
-XLA_PYTHON_CLIENT_MEM_FRACTION=0.4 python3 -m mango_jax pretrain train --workdir runs/pretrain_nokin --config.no_kin=true $ARGS > $L/train_nokin.log 2>&1 &
-p2=$!
-wait $p1; wait $p2
-echo "encoder train wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
-tail -n 2 runs/pretrain/metrics.jsonl runs/pretrain_nokin/metrics.jsonl | cut -c1-300
-python3 -m mango_jax pretrain evaluate --workdir runs/pretrain --workdir runs/pretrain_nokin --out $OUT/pretrain_eval.json --record $OUT/encoder_v2.json 2>&1 | grep -v Warn | tee $L/eval.log
-python3 -m mango_jax pretrain export --workdir runs/pretrain --out $OUT/robot_encoder.msgpack
-python3 -m mango_jax pretrain export --workdir runs/pretrain_nokin --out $OUT/robot_encoder_nokin.msgpack
-for r in pretrain pretrain_nokin; do cp runs/$r/metrics.jsonl $L/metrics_$r.jsonl; done
-echo "encoder done at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+source experiments/device/encoders.sh
 # GPU: synthesis speed (the committed field release; the weights do not change the cost).
 XLA_PYTHON_CLIENT_MEM_FRACTION=0.5 timeout $(( END - ($(date +%s) - t0) - 10 )) python3 experiments/bench_realise.py --out $OUT/bench_realise.json 2>&1 | grep -v Warn | tee $L/bench_realise.log
 echo "bench done at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
