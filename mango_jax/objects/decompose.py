@@ -168,3 +168,8 @@ def decompose_all(names: list[str], out: Path, cfg: DecompositionConfig = Decomp
                         "max_vertices": max(len(h.vertices) for h in hulls),
                         "seconds": round(time.perf_counter() - t, 2), "cached": cached})
     return records
+
+
+def is_cached(obj: ObjectMesh, cfg: DecompositionConfig = DecompositionConfig()) -> bool:
+    """Whether ``obj``'s decomposition under ``cfg`` is in the committed or the user cache."""
+    return any((d / _cache_name(obj, cfg)).is_file() for d in cache_dirs())
