@@ -180,6 +180,9 @@ def object_model(scene):
     ...); its static fields are the hand's template's, so every object of the shape and every
     config with the same compile_config share one compiled :func:`rollout`."""
     pad = scene.pad
+    if getattr(scene, "collision_primitives", ()):
+        raise ValueError(f"{scene.obj_name}: the scene's object has primitive geoms (primitive "
+                         "substitution); the MJX padded shape holds hulls only: use backend='c'")
     pad.check(scene.n_hulls, scene.obj_name)
     hc = getattr(scene, "hand_collision", "primitives")
     m = scene_model(scene.hand, scene.mass_props, scene.hulls, scene.cfg, n_slots=pad.n_hulls,

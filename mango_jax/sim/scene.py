@@ -26,7 +26,10 @@ class Scene:
     pad: the padded shape of the MJX model (``sim.padding.HullPad``);
     hand_collision: 'primitives' (the converted hand's fitted primitives) or 'hulls' (each
     link's mesh hull, ``sim.hand_hulls``); decomposition: the object's
-    ``objects.DecompositionConfig`` (None: the default one).
+    ``objects.DecompositionConfig`` (None: the default one); primitives: the opt-in primitive
+    substitution's ``objects.PrimitiveConfig`` (None: off, the nominal test), and
+    collision_primitives the ``objects.CollisionPrimitive`` geoms it put in place of hulls
+    (then ``hulls`` holds only the hulls that stayed; the C path only).
     """
     hand: Any
     obj_name: str
@@ -43,6 +46,8 @@ class Scene:
     pad: Any = None
     hand_collision: str = "primitives"
     decomposition: Any = None
+    primitives: Any = None
+    collision_primitives: tuple = ()
 
     @functools.cached_property
     def mjx_model(self):
@@ -76,8 +81,21 @@ def object_hulls(obj, decomposition=None) -> list:
     return objects_lib.convex_decomposition(obj, decomposition)
 
 
+def object_collision(obj, decomposition=None, primitives=None) -> tuple[list, list]:
+    """(hulls, primitives) the object collides as: its decomposition's hulls, or with
+    ``primitives`` (an ``objects.PrimitiveConfig``) the well-fitted ones replaced by MuJoCo
+    primitives (``objects.primitives``: the hulls that stay, the CollisionPrimitives)."""
+    hulls = object_hulls(obj, decomposition)
+    if primitives is None:
+        return hulls, []
+    shapes, _ = objects_lib.substitute(obj, hulls, primitives)
+    return ([s for s in shapes if not objects_lib.is_primitive(s)],
+            [s for s in shapes if objects_lib.is_primitive(s)])
+
+
 def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False,
-               pad=None, hand_collision: str = "primitives", decomposition=None) -> Scene:
+               pad=None, hand_collision: str = "primitives", decomposition=None,
+               primitives=None) -> Scene:
     """Build the simulation scene of ``hand`` (a Hand or its name) and ``obj`` (an ObjectMesh,
     benchmark name 'dataset+name' or mesh path). ``visual=True`` adds the hand's visual meshes
     and the full object mesh (non-colliding) for rendering. ``pad``: the MJX model's padded
@@ -96,12 +114,12 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False,
     hand = hands_lib.load_hand(hand) if isinstance(hand, str) else hand
     obj = obj if isinstance(obj, objects_lib.ObjectMesh) else objects_lib.load_object(obj)
     mp = objects_lib.mass_properties(obj, cfg.density)
-    hulls = object_hulls(obj, decomposition)
+    hulls, prims = object_collision(obj, decomposition, primitives)
     if pad is None:
         from mango_jax.sim.padding import DEFAULT_PAD, HullPad
         pad = DEFAULT_PAD if decomposition is None else HullPad.for_decomposition(decomposition)
     model = scene_model(hand, mp, hulls, cfg, visual=visual, visual_mesh=obj.mesh if visual else None,
-                        hand_collision=hand_collision)
+                        hand_collision=hand_collision, primitives=prims)
 
     act_qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]].astype(np.int32)
     ob = model.body(OBJECT_BODY).id
@@ -120,19 +138,25 @@ def make_scene(hand, obj, cfg: SimConfig = SimConfig(), visual: bool = False,
     return Scene(hand=hand, obj_name=obj.name, cfg=cfg, mj_model=model, act_qadr=act_qadr,
                  obj_body=int(ob), obj_mass=float(mp.mass), surface=surface,
                  subtree=anc[jb], n_hulls=len(hulls), hulls=tuple(hulls), mass_props=mp, pad=pad,
-                 hand_collision=hand_collision, decomposition=decomposition)
+                 hand_collision=hand_collision, decomposition=decomposition,
+                 primitives=primitives, collision_primitives=tuple(prims))
 
 
 def scene_model(hand, mp, hulls, cfg: SimConfig, visual: bool = False, visual_mesh=None,
-                n_slots: int | None = None, hand_collision: str = "primitives") -> mujoco.MjModel:
+                n_slots: int | None = None, hand_collision: str = "primitives",
+                primitives=()) -> mujoco.MjModel:
     """The scene's MuJoCo model: hand (Hand), object of mass properties ``mp`` with collision
     ``hulls`` (trimesh list, mesh frame). ``n_slots``: give the object exactly this many hull
     geoms, the ones past ``hulls`` a placeholder parked far away (the MJX path's padded
     shape, :mod:`mango_jax.sim.mjx_batch`); None: one geom per hull (the C path).
     ``visual_mesh``: the object's full mesh as a non-colliding geom (rendering).
-    ``hand_collision``: 'primitives' or 'hulls' (see :func:`make_scene`)."""
+    ``hand_collision``: 'primitives' or 'hulls' (see :func:`make_scene`). ``primitives``:
+    ``objects.CollisionPrimitive`` geoms of the object beside its hulls (C path only)."""
     if n_slots is not None and len(hulls) > n_slots:
         raise ValueError(f"{len(hulls)} hulls do not fit {n_slots} slots")
+    if n_slots is not None and len(primitives):
+        raise ValueError("object primitive geoms do not fit the MJX padded shape (hull slots "
+                         "only); simulate a scene with primitive substitution on the C path")
     spec = hand.spec(visual=visual)
     if hand_collision == "hulls":
         from mango_jax.sim import hand_hulls
@@ -201,6 +225,12 @@ def scene_model(hand, mp, hulls, cfg: SimConfig, visual: bool = False, visual_me
                           condim=cfg.condim, group=3, rgba=[0.9, 0.5, 0.2, 0.6])
         if parked:
             g.pos = [0.0, 0.0, padding.PARK_DISTANCE]
+    for k, p in enumerate(primitives):
+        body.add_geom(name=f"{OBJECT_BODY}_{p.type}{k}", type=_enum(mujoco.mjtGeom, "mjGEOM_", p.type),
+                      pos=list(p.pos), quat=list(p.quat), size=list(p.size),
+                      contype=OBJECT_CONTYPE, conaffinity=OBJECT_CONAFFINITY,
+                      friction=[cfg.friction, 0.005, 0.0001], condim=cfg.condim, group=3,
+                      rgba=[0.9, 0.5, 0.2, 0.6])
     if visual_mesh is not None:
         m = visual_mesh
         spec.add_mesh(name=f"{OBJECT_BODY}_visual", uservert=np.asarray(m.vertices, np.float32).ravel(),
