@@ -13,6 +13,7 @@ from mango_jax.objects.mesh import load_object
 from mango_jax.objects.primitives import PrimitiveConfig
 
 MODES = ("hulls", "primitives")
+LOST_MM = 5.0   # outside p95 from which missing material is whole parts, not flattened surface
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,11 +62,13 @@ def reason(rec: dict) -> str:
     if s["p95"] <= FAIL_P95_MM:
         return ""
     ins, out = s["inside"]["frac_over"], s["outside"]["frac_over"]
+    missing = ("missing: parts absent from the decomposition" if s["outside"]["p95"] >= LOST_MM
+               else "missing: surface cut flat (vertex bound, thin parts)")
     if ins >= 2 * out:
-        return "added: concavities/cavities filled by convex hulls"
+        return "added: concavities filled by convex hulls"
     if out >= 2 * ins:
-        return "missing: parts cut off (thin parts, vertex bound)"
-    return "both: filled concavities and cut-off parts"
+        return missing
+    return "added and " + missing
 
 
 def summarise(records: list[dict]) -> dict:
@@ -138,24 +141,30 @@ def markdown(doc: dict) -> str:
                        f"{s['median_abs_vol_diff_pct']} |")
     by_run = [{rec["name"]: rec for rec in r["objects"]} for r in runs]
     names = list(dict.fromkeys(n for b in by_run for n in b))
+    # full detail for the first run, less for the others of its decomposition, p95 for the rest
+    detail = [4] + [3 if r["decomposition"] == runs[0]["decomposition"] else 2 for r in runs[1:]]
     head = ["object", "wt"]
-    for r in runs:
-        head += [f"{_label(r)}: shapes", "mean / p95 / max", "inside / outside p95", "vol % (sym)"]
+    for r, k in zip(runs, detail):
+        head += [f"{_label(r)}: shapes", "p95" if k == 2 else "mean / p95 / max"]
+        head += ["inside / outside p95"] * (k == 4) + ["vol % (sym)"] * (k >= 3)
     head.append(f"why p95 > {FAIL_P95_MM:g} mm ({_label(runs[0])})")
-    lines += ["", "Shapes: h hulls, s spheres, c capsules, y cylinders, b boxes. "
-              "Distances in mm; inside/outside p95 over the samples on that side.", "",
+    lines += ["", "Shapes: h hulls, s spheres, c capsules, y cylinders, b boxes. Distances in mm; "
+              "inside / outside p95 over the samples on that side; vol: union vs mesh, signed and "
+              "symmetric difference in % (watertight meshes).", "",
               "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for n in names:
         first = next(b[n] for b in by_run if n in b)
         row = [n, "yes" if first["watertight"] else "no"]
-        for b in by_run:
+        for b, k in zip(by_run, detail):
             rec = b.get(n)
             if rec is None:
-                row += ["-"] * 4
+                row += ["-"] * k
                 continue
             s = rec["surface"]
-            row += [_kinds(rec), f"{s['mean']:.2f} / {s['p95']:.2f} / {s['max']:.2f}",
-                    f"{s['inside']['p95']:.2f} / {s['outside']['p95']:.2f}", _vol(rec)]
+            row += [_kinds(rec), f"{s['p95']:.2f}" if k == 2 else
+                    f"{s['mean']:.2f} / {s['p95']:.2f} / {s['max']:.2f}"]
+            row += [f"{s['inside']['p95']:.2f} / {s['outside']['p95']:.2f}"] * (k == 4)
+            row += [_vol(rec)] * (k >= 3)
         row.append(reason(by_run[0][n]) if n in by_run[0] else "")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"

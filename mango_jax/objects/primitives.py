@@ -40,12 +40,13 @@ class PrimitiveConfig:
 
     tolerance: m; a hull becomes its best primitive when the fit error is at most this.
     types: the primitive types tried (subset of sphere, capsule, cylinder, box).
-    n_samples, seed: the object's surface samples the fit is judged on.
+    n_samples, seed: the object's surface samples the fit is judged on (seed 1: independent of
+    the samples ``objects.fidelity`` measures with, seed 0).
     """
     tolerance: float = 1e-3
     types: tuple[str, ...] = PRIMITIVE_TYPES
     n_samples: int = 20000
-    seed: int = 0
+    seed: int = 1
 
     def validate(self) -> "PrimitiveConfig":
         bad = [t for t in self.types if t not in PRIMITIVE_TYPES]
