@@ -68,8 +68,9 @@ def _fidelity(args, rest) -> int:
     _check_names(names)
     ensure_writable(args.json, "fidelity JSON", is_dir=False)
     ensure_writable(args.markdown, "fidelity report", is_dir=False)
+    commit = git_commit()          # the code that runs, before any output appears
     doc = R.run(names, decomps, modes, cfg, skip_uncached=args.skip_uncached)
-    doc.update(commit=git_commit(), machine=args.machine,
+    doc.update(commit=commit, machine=args.machine,
                command="python -m mango_jax objects fidelity " + shlex.join(args.argv))
     atomic_write(args.json, json.dumps(doc, indent=1) + "\n")
     atomic_write(args.markdown, R.markdown(doc))
