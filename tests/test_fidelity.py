@@ -164,3 +164,14 @@ def test_cli(tmp_path, capsys):
         assert msg in capsys.readouterr().err
     assert cli.main(["fidelity", "contactdb+cube_small", "--json", "/proc/no/f.json",
                      "--markdown", str(out_m)]) == 2
+
+
+def test_excess_catches_a_primitive_reaching_into_free_space():
+    from mango_jax.objects import primitives as P
+    box = trimesh.creation.box([0.04, 0.04, 0.04])
+    inscribed = S.CollisionPrimitive.make("sphere", [0, 0, 0], np.eye(3), [0.02])
+    poking = S.CollisionPrimitive.make("sphere", [0.01, 0, 0], np.eye(3), [0.015])   # 5 mm out in +x
+    assert P.excess(inscribed, [box], box, tol=1e-3) == 0.0
+    e = P.excess(poking, [box], box, tol=1.0)             # tol 1 m: the full maximum
+    assert 4e-3 < e <= 5e-3 + 1e-6
+    assert P.excess(poking, [box], box, tol=1e-3) > 1e-3   # early exit still reports a miss

@@ -3,8 +3,9 @@ capsule, cylinder or box fits well becomes that primitive (exact, and cheaper to
 32-vertex hull in MuJoCo C and MJX).
 
 Candidates per hull (``candidates``) are bounding primitives of the hull's vertices about a few
-axes (the minimum bounding cylinder's, the hull's principal axes of inertia, its oriented
-bounding box's) plus a least-squares sphere through the object's surface near the hull. Each
+axes (the hull's principal axes of inertia, its oriented bounding box's) plus a least-squares
+sphere through the object's surface near the hull; the closest of each type, if promising, is
+refined by least squares onto that surface (``refine``). Each
 candidate's fit error (``fit_error``, m) is the largest of
 
 - surface: p95 of |distance| from the object's surface samples nearest this hull (the part of
@@ -14,10 +15,21 @@ candidate's fit error (``fit_error``, m) is the largest of
   object, nor fill a cavity, more than the hulls do);
 - uncover: p95 of how far outside the primitive the samples fall that only this hull covered
   (surface the hull held inside the collision solid stays there; not the hull's vertices,
-  which CoACD's remeshing of open meshes leaves up to a voxel off the true surface).
+  which CoACD's remeshing of open meshes leaves up to a voxel off the true surface);
 
-The candidate of smallest error replaces the hull when that error is at most
-``PrimitiveConfig.tolerance``. Shapes that then lie inside another one are dropped.
+and, for the candidates within tolerance on those (best first, until one passes):
+
+- excess: the largest distance of the primitive's surface, where it lies outside the hulls, to
+  the nearer of the hulls and the object's surface (a primitive must not reach into free space
+  where no surface sample lies, as a huge capsule whose side matches one flat face would).
+
+Whole-object candidates (the same construction on the hull of all hulls and all samples: a ball,
+a can, a box cut into pieces) are kept only if they fit the whole surface (surface and protrusion
+terms over all samples within tolerance); such an object primitive is preferred for any hull
+whose terms it meets, with no excess test (where it leaves the hulls, an open mesh lacks
+surface, not the object). Otherwise the candidate of smallest error replaces the hull when its
+error and excess are at most ``PrimitiveConfig.tolerance``. Candidates below ``MIN_SIZE`` in any
+dimension are not tried. Shapes that then lie inside another one are dropped.
 """
 from __future__ import annotations
 
@@ -32,6 +44,9 @@ from mango_jax.objects.shapes import (PRIMITIVE_TYPES, CollisionPrimitive,
                                       union_signed_distance)
 
 CONTAINED_SLACK = 1e-5   # m: a shape whose vertices lie this close inside another is redundant
+MIN_SIZE = 2e-4          # m: smallest radius / half-extent tried (slivers are no primitive)
+REFINE_WITHIN = 5.0      # refine a type's best candidate when its error < this x tolerance
+N_EXCESS = 2000          # samples of a candidate's surface for the excess term
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,14 +83,9 @@ def _frame(axis: np.ndarray) -> np.ndarray:
 
 
 def _axes(hull: trimesh.Trimesh) -> list[np.ndarray]:
-    """Candidate axes [3] of a hull: the minimum bounding cylinder's, the principal axes of
-    inertia and the oriented bounding box's (near-duplicates removed)."""
-    axes = []
-    try:
-        axes.append(np.asarray(trimesh.bounds.minimum_cylinder(hull)["transform"])[:3, 2])
-    except Exception:  # its optimiser can fail on slivers; the other axes remain
-        pass
-    axes += list(np.asarray(hull.principal_inertia_vectors))
+    """Candidate axes [3] of a hull: its principal axes of inertia and its oriented bounding
+    box's (near-duplicates removed; refinement corrects a slightly wrong axis)."""
+    axes = list(np.asarray(hull.principal_inertia_vectors))
     axes += list(np.asarray(hull.bounding_box_oriented.primitive.transform)[:3, :3].T)
     out = []
     for a in axes:
@@ -155,47 +165,79 @@ def fit_error(prim: CollisionPrimitive, near: np.ndarray, samples: np.ndarray,
     depth inside the decomposition's union (>= 0; 0 outside); only [K,3]: the samples no other
     hull covers."""
     q95 = lambda x: float(np.percentile(x, 95)) if len(x) else 0.0
-    sd = prim.signed_distance(samples)
     surface = q95(np.abs(prim.signed_distance(near)))
-    protrusion = float(np.max(np.maximum(-sd - depth, 0.0)))
+    protrusion = float(np.max(np.maximum(-prim.signed_distance(samples) - depth, 0.0)))
     uncover = q95(np.maximum(prim.signed_distance(only), 0.0))
     return dict(surface=surface, protrusion=protrusion, uncover=uncover,
                 error=max(surface, protrusion, uncover))
+
+
+def excess(prim: CollisionPrimitive, hulls: list, mesh: trimesh.Trimesh, tol: float) -> float:
+    """Largest distance (m) from the primitive's surface outside the hulls to the nearer of the
+    hulls and the mesh surface (``N_EXCESS`` area-uniform samples of its tessellation, seed 0);
+    once a sample beyond ``tol`` is found, that sample's distance (the test is against tol)."""
+    from mango_jax.objects.shapes import triangle_distance
+
+    pts = np.asarray(trimesh.sample.sample_surface(prim.mesh(), N_EXCESS, seed=0)[0], np.float64)
+    off = shape_distances(hulls, pts).min(0)           # > 0: outside the hulls, exact
+    far = np.argsort(-off)[:int((off > tol).sum())]     # only these can exceed tol
+    worst = float(np.clip(off, 0.0, tol).max())
+    tris = np.asarray(mesh.triangles)
+    for s in range(0, len(far), 64):                    # farthest first: a miss shows early
+        k = far[s:s + 64]
+        d = np.minimum(off[k], triangle_distance(pts[k], tris))
+        if d.max() > tol:
+            return float(d.max())
+        worst = max(worst, float(d.max()))
+    return worst
+
+
+def _usable(c: CollisionPrimitive) -> bool:
+    used = {"sphere": 1, "capsule": 2, "cylinder": 2, "box": 3}[c.type]
+    return bool(np.all(np.isfinite(c.size)) and min(c.size[:used]) >= MIN_SIZE)
 
 
 def substitute(obj: ObjectMesh, hulls: list, cfg: PrimitiveConfig = PrimitiveConfig(),
                ) -> tuple[list, list[dict]]:
     """The decomposition ``hulls`` with each well-fitted hull replaced by its primitive and
     redundant shapes dropped -> (shapes: trimesh hulls and CollisionPrimitives, one record per
-    hull: its chosen 'type' ('hull' if none fits), 'error' and terms of the best candidate,
+    hull: its chosen 'type' ('hull' if none fits) and 'primitive', the terms of the best
+    candidate ('best', 'error', 'surface', 'protrusion', 'uncover'; 'excess' where computed),
     'hull_surface' (the hull's own surface term), 'dropped' if it lies inside another shape)."""
     cfg.validate()
     samples = surface_samples(obj, cfg.n_samples, seed=cfg.seed)[0].astype(np.float64)
     per = shape_distances(hulls, samples)                              # [H, N]
     depth = np.maximum(-union_signed_distance(hulls, samples, per), 0.0)
     owner = np.abs(per).argmin(0)
-    whole = trimesh.convex.convex_hull(np.concatenate([h.vertices for h in hulls]))
-    shared = _with_refined(candidates(whole, samples, cfg.types), samples)   # whole object
+    shared = _object_primitives(hulls, samples, depth, cfg)
+    excess_of = {}                         # primitive -> excess (shared ones recur per hull)
     shapes, records = [], []
     for i, h in enumerate(hulls):
         near = samples[owner == i]
         # covered by hull i alone (inside decisions are exact; lower bounds > 0 are outside)
         only = samples[(per[i] <= 0) & (np.delete(per, i, 0) > 0).all(0)]
-        rec = dict(hull=i, type="hull", hull_surface=float(np.percentile(np.abs(per[i, owner == i]), 95))
-                   if len(near) else 0.0, n_near=int(len(near)))
-        local = _with_refined(candidates(h, near, cfg.types), near)
-        fits = [(c, fit_error(c, near, samples, depth, only), is_whole)
-                for cs, is_whole in ((local, False), (shared, True)) for c in cs]
+        rec = dict(hull=i, type="hull", n_near=int(len(near)),
+                   hull_surface=float(np.percentile(np.abs(per[i, owner == i]), 95)) if len(near) else 0.0)
+        err = lambda c: fit_error(c, near, samples, depth, only)
+        fits = [(c, e, False) for c, e in _hull_fits(h, near, err, cfg)]
+        fits += [(c, err(c), True) for c in shared]
         # a whole-object primitive within tolerance wins over a closer local one: one geom
         # can then stand for several hulls (the rest are dropped as contained)
-        rank = lambda f: (not (f[2] and f[1]["error"] <= cfg.tolerance), f[1]["error"])
-        best, best_err, _ = min(fits, key=rank) if fits else (None, None, None)
-        if best is not None:
-            rec.update(best=best.type, **best_err)
-            if best_err["error"] <= cfg.tolerance:
-                rec["type"] = best.type
-                rec["primitive"] = best.to_dict()
-        shapes.append(best if rec["type"] != "hull" else h)
+        fits.sort(key=lambda f: (not (f[2] and f[1]["error"] <= cfg.tolerance), f[1]["error"]))
+        if fits:
+            rec.update(best=fits[0][0].type, **fits[0][1])
+        for c, e, is_whole in fits:
+            if e["error"] > cfg.tolerance:
+                continue
+            if is_whole:
+                rec.update(type=c.type, primitive=c.to_dict(), best=c.type, **e, whole=True)
+                break
+            if c not in excess_of:
+                excess_of[c] = excess(c, hulls, obj.mesh, cfg.tolerance)
+            if excess_of[c] <= cfg.tolerance:
+                rec.update(type=c.type, primitive=c.to_dict(), best=c.type, **e, excess=excess_of[c])
+                break
+        shapes.append(CollisionPrimitive.from_dict(rec["primitive"]) if rec["type"] != "hull" else h)
         records.append(rec)
     keep = drop_contained(shapes)
     for i, rec in enumerate(records):
@@ -203,8 +245,32 @@ def substitute(obj: ObjectMesh, hulls: list, cfg: PrimitiveConfig = PrimitiveCon
     return [shapes[i] for i in keep], records
 
 
+def _object_primitives(hulls: list, samples: np.ndarray, depth: np.ndarray,
+                       cfg: PrimitiveConfig) -> list[CollisionPrimitive]:
+    """Whole-object candidates (on the hull of all hulls) that fit every sample: surface and
+    protrusion terms over all of them within tolerance."""
+    whole = trimesh.convex.convex_hull(np.concatenate([h.vertices for h in hulls]))
+    p95 = lambda c: float(np.percentile(np.abs(c.signed_distance(samples)), 95))
+    close = [c for c in candidates(whole, samples, cfg.types)
+             if _usable(c) and p95(c) < REFINE_WITHIN * cfg.tolerance]
+    return [c for c in close + _refined(close, samples) if _usable(c)
+            and fit_error(c, samples, samples, depth, samples[:0])["error"] <= cfg.tolerance]
+
+
+def _hull_fits(hull, near: np.ndarray, err, cfg: PrimitiveConfig) -> list[tuple]:
+    """(candidate, fit_error terms) of one hull's candidates, plus each type's closest one
+    refined onto ``near`` where it is within REFINE_WITHIN tolerances. err: candidate -> terms."""
+    fits = [(c, err(c)) for c in candidates(hull, near, cfg.types) if _usable(c)]
+    best = {}
+    for c, e in fits:
+        if c.type not in best or e["error"] < best[c.type][1]["error"]:
+            best[c.type] = (c, e)
+    promising = [c for c, e in best.values() if e["error"] < REFINE_WITHIN * cfg.tolerance]
+    return fits + [(c, err(c)) for c in _refined(promising, near) if _usable(c)]
+
+
 def refine(prim: CollisionPrimitive, points: np.ndarray, scale: float = 5e-4,
-           max_points: int = 2000) -> CollisionPrimitive:
+           max_points: int = 1000) -> CollisionPrimitive:
     """``prim`` moved, turned and resized to the least-squares fit of its signed distance to
     points [M,3] (robust soft-L1 loss at ``scale`` m, so outliers such as the cut faces of a part
     pull little; at most ``max_points`` of them, a fixed subset)."""
@@ -224,23 +290,15 @@ def refine(prim: CollisionPrimitive, points: np.ndarray, scale: float = 5e-4,
     x0 = np.concatenate([prim.pos, np.zeros(3) if turn else [], prim.size[:n_size]])
     try:
         sol = least_squares(lambda x: make(x).signed_distance(points), x0, loss="soft_l1",
-                            f_scale=scale, max_nfev=40, diff_step=1e-6, tr_solver="lsmr")
+                            f_scale=scale, max_nfev=30, diff_step=1e-6, tr_solver="lsmr")
     except ValueError:  # degenerate start (a zero size); keep the bounding primitive
         return prim
     return make(sol.x)
 
 
-def _with_refined(cands: list[CollisionPrimitive], points: np.ndarray) -> list[CollisionPrimitive]:
-    """``cands`` plus, for each type, its closest candidate (mean |distance| to points [M,3])
-    refined onto the points (:func:`refine`)."""
-    if len(points) < 10:
-        return cands
-    best = {}
-    for c in cands:
-        e = float(np.abs(c.signed_distance(points)).mean())
-        if c.type not in best or e < best[c.type][0]:
-            best[c.type] = (e, c)
-    return cands + [refine(c, points) for _, c in best.values()]
+def _refined(cands: list[CollisionPrimitive], points: np.ndarray) -> list[CollisionPrimitive]:
+    """Each candidate refined onto points [M,3] (:func:`refine`; none for fewer than 10)."""
+    return [refine(c, points) for c in cands] if len(points) >= 10 else []
 
 
 def drop_contained(shapes: list) -> list[int]:
