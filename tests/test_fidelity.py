@@ -36,14 +36,16 @@ def test_triangle_distance_is_exact():
 
 
 @pytest.mark.parametrize("kind,size", [("sphere", [0.03]), ("capsule", [0.02, 0.04]),
-                                       ("cylinder", [0.02, 0.04]), ("box", [0.02, 0.04, 0.01])])
+                                       ("cylinder", [0.02, 0.04]), ("box", [0.02, 0.04, 0.01]),
+                                       ("capsule", [4.5e-4, 6.8e-4])])   # sub-mm: still a volume
 def test_primitive_signed_distance_matches_its_mesh(kind, size):
     p = S.CollisionPrimitive.make(kind, [0.01, -0.02, 0.03], _random_rot(), size)
     m = p.mesh()
-    x = np.asarray(p.pos) + RNG.normal(size=(1500, 3)) * 0.04
+    assert m.is_volume
+    x = np.asarray(p.pos) + RNG.normal(size=(1500, 3)) * 2 * max(size)
     ref = S.triangle_distance(x, m.triangles) * np.where(m.contains(x), -1, 1)
     assert np.abs(p.signed_distance(x) - ref).max() < 2 * S.TESSELLATION_TOL
-    assert p.volume == pytest.approx(m.volume, rel=5e-3)
+    assert p.volume == pytest.approx(m.volume, rel=5e-3 if size[0] > 0.01 else 0.05)
     assert (p.bounds()[0] <= m.bounds[0] + 1e-9).all() and (p.bounds()[1] >= m.bounds[1] - 1e-9).all()
     assert S.CollisionPrimitive.from_dict(json.loads(json.dumps(p.to_dict()))) == p
 

@@ -77,7 +77,9 @@ def _fidelity(args, rest) -> int:
     for r in doc["runs"]:
         print(json.dumps({"decomposition": r["decomposition"], "mode": r["mode"],
                           **{k: v for k, v in r["summary"].items() if k != "failing"}}), flush=True)
-    return 0
+        for e in r["errors"]:
+            print(f"error: {r['decomposition']} {r['mode']} {e['name']}: {e['error']}", file=sys.stderr)
+    return 1 if any(r["errors"] for r in doc["runs"]) else 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,13 +30,15 @@ def run(names: list[str], decompositions: dict[str, DecompositionConfig],
         progress: bool = True) -> dict:
     """Records of every object x decomposition (label -> config) x mode. ``skip_uncached``:
     objects whose decomposition is in no cache are listed as skipped, not decomposed (CoACD
-    takes minutes per object)."""
+    takes minutes per object). An object whose measurement raises is listed under the run's
+    'errors' with the message, and the others go on (an hour's run is not lost to one)."""
     from tqdm import tqdm
 
     bad = [m for m in modes if m not in MODES]
     if bad:
         raise ValueError(f"unknown fidelity modes {bad}; valid: {MODES}")
-    runs = [dict(decomposition=label, decomposition_key=d.key(), mode=m, objects=[], skipped=[])
+    runs = [dict(decomposition=label, decomposition_key=d.key(), mode=m, objects=[], skipped=[],
+                 errors=[])
             for label, d in decompositions.items() for m in modes]
     bar = tqdm(names, desc="collision fidelity", unit="obj", disable=not progress)
     for name in bar:
@@ -47,7 +49,10 @@ def run(names: list[str], decompositions: dict[str, DecompositionConfig],
                 r["skipped"].append(name)
                 continue
             prim = cfg.primitives if r["mode"] == "primitives" else None
-            r["objects"].append(object_fidelity(obj, d, prim, cfg.fidelity))
+            try:
+                r["objects"].append(object_fidelity(obj, d, prim, cfg.fidelity))
+            except Exception as e:  # noqa: BLE001 -- recorded, reported, and the exit status says so
+                r["errors"].append(dict(name=name, error=f"{type(e).__name__}: {e}"))
     return dict(date=datetime.date.today().isoformat(),
                 config=dict(fidelity=dataclasses.asdict(cfg.fidelity),
                             primitives=dataclasses.asdict(cfg.primitives),
@@ -139,6 +144,8 @@ def markdown(doc: dict) -> str:
                      + f" | {s['pass_p95']} | {s['median_p95_mm']:.2f} | {s['max_p95_mm']:.2f} | "
                        f"{s['median_mean_mm']:.2f} | {s['shapes']} | {s['primitives']} | "
                        f"{s['median_abs_vol_diff_pct']} |")
+    for r in runs:
+        lines += [f"\nError ({_label(r)}) {e['name']}: {e['error']}" for e in r["errors"]]
     by_run = [{rec["name"]: rec for rec in r["objects"]} for r in runs]
     names = list(dict.fromkeys(n for b in by_run for n in b))
     # full detail for the first run, less for the others of its decomposition, p95 for the rest

@@ -95,15 +95,17 @@ class CollisionPrimitive:
         r, h = self.size[0], self.size[1]
         # a circle of n segments deviates r (1 - cos(pi / n)) ~ r pi^2 / (2 n^2) from its chords
         n = int(np.clip(np.ceil(np.pi * np.sqrt(r / (2 * tol))), 16, 256))
+        # built at unit radius and scaled: trimesh merges the vertices of sub-mm ones
         if self.type == "sphere":
             sub = int(np.clip(np.ceil(np.log2(n / 5)), 1, 6))   # icosphere: 5 * 2^sub segments
-            m = trimesh.creation.icosphere(subdivisions=sub, radius=r)
+            m = trimesh.creation.icosphere(subdivisions=sub, radius=1.0)
         elif self.type == "capsule":
-            m = trimesh.creation.capsule(height=2 * h, radius=r, count=[n, n])
+            m = trimesh.creation.capsule(height=2 * h / r, radius=1.0, count=[n, n])
         elif self.type == "cylinder":
-            m = trimesh.creation.cylinder(radius=r, height=2 * h, sections=n)
+            m = trimesh.creation.cylinder(radius=1.0, height=2 * h / r, sections=n)
         else:
-            m = trimesh.creation.box(extents=2 * np.asarray(self.size))
+            m = trimesh.creation.box(extents=2 * np.asarray(self.size) / r)
+        m.apply_scale(r)
         t = np.eye(4)
         t[:3, :3], t[:3, 3] = self.rot, self.pos
         m.apply_transform(t)
@@ -273,6 +275,9 @@ def shape_distances(shapes, points: np.ndarray) -> np.ndarray:
 def union_mesh(shapes) -> trimesh.Trimesh:
     """Boolean union of the shapes (manifold3d; primitives tessellated, hulls exact)."""
     meshes = [shape_mesh(s) for s in shapes]
+    bad = [i for i, m in enumerate(meshes) if not m.is_volume]
+    if bad:
+        raise ValueError(f"collision shapes {bad} are not closed volumes: {[shapes[i] for i in bad]}")
     if len(meshes) == 1:
         return meshes[0]
     return trimesh.boolean.union(meshes, engine="manifold")
