@@ -177,3 +177,14 @@ def test_excess_catches_a_primitive_reaching_into_free_space():
     e = P.excess(poking, [box], box, tol=1.0)             # tol 1 m: the full maximum
     assert 4e-3 < e <= 5e-3 + 1e-6
     assert P.excess(poking, [box], box, tol=1e-3) > 1e-3   # early exit still reports a miss
+
+
+def test_cli_report_from_json(tmp_path):
+    from mango_jax.objects import cli
+    out_j, out_m = tmp_path / "f.json", tmp_path / "f.md"
+    assert cli.main(["fidelity", "contactdb+pyramid_small", "--modes", "hulls", "--json", str(out_j),
+                     "--markdown", str(out_m), "--config.fidelity.n_surface=500",
+                     "--config.fidelity.n_volume=5000"]) == 0
+    again = tmp_path / "again.md"
+    assert cli.main(["fidelity", "--from-json", str(out_j), "--markdown", str(again)]) == 0
+    assert again.read_text() == out_m.read_text()

@@ -2,7 +2,8 @@
 
 * ``decompose [--all | NAME ...] [--out DIR]``: precompute convex decompositions (cached);
 * ``fidelity [--all | NAME ...] --json OUT.json --markdown OUT.md [--decompositions default,fine]
-  [--modes hulls,primitives] [--skip-uncached] [--config.KEY=VALUE ...]``: distance from each
+  [--modes hulls,primitives] [--skip-uncached] [--config.KEY=VALUE ...]`` (or ``--from-json
+  F.json --markdown OUT.md``: the report again from an earlier run's JSON): distance from each
   mesh surface to its collision surface and the volume difference (:mod:`.fidelity`), for the
   decomposition's hulls and with primitive substitution. Overrides are keys of
   ``FidelityRunConfig`` (``fidelity.n_surface``, ``primitives.tolerance``, ``decomposition.*``,
@@ -57,6 +58,11 @@ def _fidelity(args, rest) -> int:
     from mango_jax.eval.records import git_commit
     from mango_jax.objects import fidelity_report as R
 
+    if args.from_json:                      # the report again from an earlier run's records
+        ensure_writable(args.markdown, "fidelity report", is_dir=False)
+        atomic_write(args.markdown, R.markdown(json.loads(Path(args.from_json).read_text())))
+        return 0
+
     cfg = config_lib.apply_overrides(R.FidelityRunConfig(), config_lib.parse_cli_overrides(rest))
     cfg.primitives.validate()
     config_lib.validate_positive(cfg, ("fidelity.n_surface", "fidelity.n_volume"))
@@ -97,7 +103,9 @@ def main(argv: list[str] | None = None) -> int:
                                    "--config.primitives.tolerance=0.0005, --config.fidelity.n_surface=5000).")
     f.add_argument("names", nargs="*", help="benchmark names (dataset+name) or mesh paths")
     f.add_argument("--all", action="store_true", help="all benchmark objects")
-    f.add_argument("--json", type=Path, required=True, help="output JSON (every record)")
+    f.add_argument("--json", type=Path, default=None, help="output JSON (every record)")
+    f.add_argument("--from-json", type=Path, default=None,
+                   help="only rewrite --markdown from this earlier output JSON (no measuring)")
     f.add_argument("--markdown", type=Path, required=True, help="output markdown report")
     f.add_argument("--decompositions", default="default",
                    help="comma-separated: default (8 hulls), fine (16 hulls, the robust variant)")
@@ -110,8 +118,13 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"unrecognized arguments: {' '.join(rest)}")
     if getattr(args, "all", False) and args.names:
         p.error("pass names or --all, not both")
-    if not (args.all or args.names):
+    if args.cmd == "fidelity" and args.from_json:
+        if args.names or args.all or args.json:
+            p.error("--from-json rewrites the report only: pass no names, --all or --json")
+    elif not (args.all or args.names):
         p.error("name objects or pass --all")
+    elif args.cmd == "fidelity" and args.json is None:
+        p.error("--json OUT.json is required")
     logging.basicConfig(level=logging.WARNING)
     args.argv = argv[1:]
     try:

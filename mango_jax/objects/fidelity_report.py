@@ -13,7 +13,6 @@ from mango_jax.objects.mesh import load_object
 from mango_jax.objects.primitives import PrimitiveConfig
 
 MODES = ("hulls", "primitives")
-LOST_MM = 5.0   # outside p95 from which missing material is whole parts, not flattened surface
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,18 +61,19 @@ def run(names: list[str], decompositions: dict[str, DecompositionConfig],
 
 
 def reason(rec: dict) -> str:
-    """Why an object misses p95 <= FAIL_P95_MM, from which side holds the far samples."""
+    """Why an object misses p95 <= FAIL_P95_MM, from which side holds the far samples: added
+    material (inside: concavities filled by convex hulls, the hull budget) or missing material
+    (outside: hull faces cutting the surface; on the objects checked, experiments/
+    fidelity_vertex_bound.py, it went once the hulls could keep more than 32 vertices)."""
     s = rec["surface"]
     if s["p95"] <= FAIL_P95_MM:
         return ""
     ins, out = s["inside"]["frac_over"], s["outside"]["frac_over"]
-    missing = ("missing: parts absent from the decomposition" if s["outside"]["p95"] >= LOST_MM
-               else "missing: surface cut flat (vertex bound, thin parts)")
     if ins >= 2 * out:
         return "added: concavities filled by convex hulls"
     if out >= 2 * ins:
-        return missing
-    return "added and " + missing
+        return "missing: hull faces cut the surface (vertex bound)"
+    return "both: concavities filled, surface cut (vertex bound)"
 
 
 def summarise(records: list[dict]) -> dict:
@@ -131,7 +131,9 @@ def markdown(doc: dict) -> str:
              "mesh volume). Decompositions: " + "; ".join(
                  f"{k} = {v['max_hulls']} hulls x {v['max_vertices_per_hull']} vertices, threshold "
                  f"{v['threshold']} (key {v['key']})" for k, v in dc.items())
-             + f". Primitive substitution: {doc['config']['primitives']}.", "",
+             + ". Primitive substitution: tolerance {tolerance:g} m, types {t}, {n_samples} samples "
+               "(seed {seed}).".format(t="/".join(doc["config"]["primitives"]["types"]),
+                                      **doc["config"]["primitives"]), "",
              "| run | objects | p95 <= 2 mm | median p95 | max p95 | median mean | shapes | "
              "primitives | watertight median abs vol diff % |", "|" + " --- |" * 9]
     for r in runs:
