@@ -89,6 +89,12 @@ def reference():
     return json.loads(REFERENCE.read_text())
 
 
+# Where a record's signed sum sits (the abs sum follows it): [sum, |sum|, first, last, ...] from
+# _stats, after a count in these two.
+SUM_AT = {"convex": 1, "grasps": 1}
+SUM_RTOL = 1e-6
+
+
 def _close(got, want, where: str):
     if isinstance(want, dict):
         assert set(got) == set(want), where
@@ -97,8 +103,16 @@ def _close(got, want, where: str):
     elif isinstance(want, (str, bool)) or (isinstance(want, list) and want and isinstance(want[0], str)):
         assert got == want, where
     else:
-        np.testing.assert_allclose(np.asarray(got, np.float64), np.asarray(want, np.float64),
-                                   rtol=RTOL, atol=ATOL, err_msg=where)
+        got, want = np.asarray(got, np.float64), np.asarray(want, np.float64)
+        atol = np.full(want.shape, ATOL)
+        i = SUM_AT.get(where.rsplit(".", 1)[-1], 0)
+        if want.ndim == 1 and len(want) >= i + 2:
+            # A float32 sum of thousands of signed terms cancels (an encoder's: -74 of |.| 19,075):
+            # its reordering error, which differs between CPUs (XLA vectorises for AVX2 and
+            # AVX-512 differently), scales with the sum of magnitudes, not with the sum.
+            atol[i] = max(ATOL, SUM_RTOL * abs(want[i + 1]))
+        bad = np.abs(got - want) > atol + RTOL * np.abs(want)
+        assert not bad.any(), f"{where}: got {got.tolist()}, recorded {want.tolist()}"
 
 
 @pytest.mark.parametrize("part", ["splits", "gaussians", "gaussians_meshfit", "gaussians_pointcloud",

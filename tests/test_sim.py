@@ -309,12 +309,16 @@ def test_padded_hull_collides_exactly_as_the_original():
     a, b = contacts(orig), contacts(padded)
     for x, y in zip(jax.tree_util.tree_leaves(a[:2]), jax.tree_util.tree_leaves(b[:2])):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))      # sphere, capsule: bits
-    # box: the same faces clipped (equal normals and penetrating set); depths and points differ
-    # by float32 rounding only (~1e-9 m: XLA's arithmetic on polygons of 20 vs 4 vertices)
+    # box: the same faces clipped (equal normals); the same contacts to float32 rounding (~1e-9 m:
+    # XLA's arithmetic on polygons of 20 vs 4 vertices). A clipped polygon of 3 points fills the
+    # 4th slot with a copy of one of them, and which copy is a rounding-level tie, so each box's
+    # contacts compare as a set of (depth, point) rows.
     np.testing.assert_array_equal(np.asarray(a[2][2]), np.asarray(b[2][2]))
-    np.testing.assert_array_equal(np.asarray(a[2][0]) < 0, np.asarray(b[2][0]) < 0)
-    for x, y in zip(a[2][:2], b[2][:2]):
-        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=0, atol=1e-7)
+    ca = np.concatenate([np.asarray(a[2][0])[..., None], np.asarray(a[2][1])], -1)   # [n, 4, 4]
+    cb = np.concatenate([np.asarray(b[2][0])[..., None], np.asarray(b[2][1])], -1)
+    gap = np.abs(ca[:, :, None] - cb[:, None]).max(-1)                              # [n, 4, 4]
+    assert gap.min(2).max() < 1e-7 and gap.min(1).max() < 1e-7, (gap.min(2).max(), gap.min(1).max())
+    assert (np.abs(ca - cb).max((1, 2)) < 1e-7).mean() > 0.9      # mostly even in slot order
     # the poses do touch the hull: sphere, capsule and box each penetrate in some
     for dist in (a[0][0], a[1][0], a[2][0]):
         assert (np.asarray(dist) < 0).any()
