@@ -5,10 +5,10 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OBJECT ?= contactdb+camera
 
-.PHONY: help install test demo assets hands objects gaussians sim pretrain train eval ablations ablation-gaussians data baseline bench results clean
+.PHONY: help install test demo assets hands objects gaussians sim pretrain train eval ablations ablation-gaussians data robust baseline bench results clean
 
 help:
-	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | train | eval | ablations | data | bench"
+	@echo "make demo | test | assets | hands | objects | gaussians | sim | pretrain | train | eval | ablations | data | robust | bench"
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -93,6 +93,14 @@ data: $(STAMP)
 	$(BIN)/python -m mango_jax data data --grasps $(GRASPS) --candidates $(CANDIDATES)
 	$(BIN)/python -m mango_jax data report $(REPORT)
 	$(BIN)/python -m mango_jax data priors --grasps $(GRASPS) --priors hands_mjcf --figures experiments/results
+
+# Training set v2: every stored grasp judged under the nominal test and the six robust variants
+# (MuJoCo C on all cores, per pair, resumable; hours on 2 cores), then the labels merged into the
+# grasp set (the field model's data.grasps=robust keeps the robust ones).
+ROBUST := experiments/results/robust_trainset_all
+robust: $(STAMP)
+	$(BIN)/python -m mango_jax data robust-judge --grasps $(GRASPS) --judged $(ROBUST)
+	$(BIN)/python -m mango_jax data robust --judged $(ROBUST) --grasps $(GRASPS) --json $(ROBUST).json
 
 baseline: $(STAMP)
 	$(BIN)/python -m mango_jax data baseline --candidates $(CANDIDATES)/baseline --cache $(BASELINE)

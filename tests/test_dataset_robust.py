@@ -57,7 +57,7 @@ def test_merge_writes_the_judges_labels_and_keeps_everything_else(sets):
 def test_merge_refuses_a_missing_or_partial_pair_before_writing(sets):
     grasps, judged = sets
     (judged / HAND / f"{OBJECTS[1]}.npz").unlink()
-    with pytest.raises(FileNotFoundError, match=re.escape(f"{HAND}/{OBJECTS[1]}") + ".*robust_judge.py --all"):
+    with pytest.raises(FileNotFoundError, match=re.escape(f"{HAND}/{OBJECTS[1]}") + ".*data robust-judge"):
         merge_robust(judged, grasps, [HAND])
     assert "robust" not in np.load(grasps / HAND / f"{OBJECTS[0]}.npz").files   # nothing written
     z = dict(np.load(JUDGED / HAND / f"{OBJECTS[1]}.npz"))
@@ -74,3 +74,44 @@ def test_robust_data_without_labels_names_the_fix(sets):
         fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="robust"), grasps)
     with pytest.raises(ValueError, match="unknown data.grasps"):
         fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="all"), grasps)
+
+
+def test_the_committed_labels_are_current_for_the_judges_default(sets):
+    """The committed judge files carry labels the data stage's default setting accepts (so `make
+    robust` resumes them instead of judging 19,982 grasps again)."""
+    from mango_jax.dataset import robust
+    from mango_jax.sim import variants
+    sig = robust.judge_setting(variants.by_name(robust.JUDGE_ORDER), 0, cascade=True)
+    for o in OBJECTS:
+        assert robust.same_labels(str(np.load(JUDGED / HAND / f"{o}.npz")["setting"]), sig)
+    other = robust.judge_setting(variants.by_name(robust.JUDGE_ORDER[:-1]), 0, cascade=True)
+    assert not robust.same_labels(str(np.load(JUDGED / HAND / f"{OBJECTS[0]}.npz")["setting"]), other)
+
+
+def test_judge_writes_a_pair_file_and_resumes(tmp_path):
+    """One barrett pair, its first 2 grasps, two data variants: the file holds the labels of
+    sim.evaluate_robust; a rerun, or one with the variants reordered, skips it; another subset
+    re-judges it."""
+    from mango_jax import sim
+    from mango_jax.dataset import robust
+    hand, obj, names = "barrett", "contactdb+cell_phone", ("impratio_1", "kp_x2")
+    judged = tmp_path / "judged"
+    done = robust.judge_robust(GRASPS_DIR, judged, [hand], [obj], names, per_pair=2, progress=False)
+    assert [(d["hand"], d["object"]) for d in done] == [(hand, obj)]
+    z = np.load(judged / hand / f"{obj}.npz")
+    assert list(z["index"]) == [0, 1] and list(z["variants"]) == list(names)
+    q = np.load(GRASPS_DIR / hand / f"{obj}.npz")["q"][:2].astype(np.float32)
+    from mango_jax.sim import variants
+    r = sim.evaluate_robust(hand, obj, q, backend="c", variants=variants.by_name(names),
+                            prune="cascade")
+    np.testing.assert_array_equal(z["robust"], r.robust)
+    np.testing.assert_array_equal(z["nominal_success"], r.nominal.success)
+    assert robust.judge_robust(GRASPS_DIR, judged, [hand], [obj], names, per_pair=2,
+                               progress=False) == []
+    assert robust.judge_robust(GRASPS_DIR, judged, [hand], [obj], names[::-1], per_pair=2,
+                               cascade=False, progress=False) == []
+    again = robust.judge_robust(GRASPS_DIR, judged, [hand], [obj], names, per_pair=1, progress=False)
+    assert len(again) == 1 and list(np.load(judged / hand / f"{obj}.npz")["index"]) == [0]
+    agg = robust.aggregate_robust(judged, [hand], variants.by_name(names),
+                                  robust.judge_setting(variants.by_name(names), 1, True))
+    assert (agg[hand]["pairs"], agg[hand]["n"]) == (1, 1)

@@ -7,7 +7,8 @@ jitted batch functions).
 - :mod:`.baseline`, :mod:`.report`: the optimisation baseline on the test splits, the report;
 - :mod:`.pairs`: configuration pairs for the robot encoder's pretraining;
 - :mod:`.field_data`: samples of the interaction-field model (hold-out, pre-grasp q0, batches);
-- :mod:`.cli`: ``python -m mango_jax data {data,priors,baseline,report}``.
+- :mod:`.robust`: robust labels (every grasp under the simulation variants), merged into the set;
+- :mod:`.cli`: ``python -m mango_jax data {data,priors,baseline,report,robust-judge,robust}``.
 """
 from mango_jax.dataset.baseline import BaselineConfig, baseline_summary, baseline_table, run_baseline
 from mango_jax.dataset.candidates import (candidate_path, is_judged, judge_file, object_geometry,

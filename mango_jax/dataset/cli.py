@@ -4,7 +4,9 @@
 * ``priors``: contact priors of the seen hands from their grasps (:mod:`.priors`);
 * ``baseline``: the synthesiser on the test splits, cached per object (:mod:`.baseline`);
 * ``report``: the markdown report from the grasp set and the baseline cache (:mod:`.report`);
-* ``robust``: merge the robust judge's labels into the grasp set (:mod:`.robust`, training set v2).
+* ``robust-judge``: judge every stored grasp under the nominal test and the robust variants, one
+  file per pair, resumable (:mod:`.robust`, training set v2);
+* ``robust``: merge those labels into the grasp set (:mod:`.robust`).
 
 Every output lies under ``--out`` (default ``runs/graspdata``) unless a flag names its own folder
 (``make data`` and ``make baseline`` name the committed ones). Hyperparameters are config
@@ -25,8 +27,10 @@ from mango_jax import config as config_lib
 from mango_jax.assets.fileio import OutputPathError, ensure_writable
 from mango_jax.dataset.baseline import BaselineConfig, run_baseline
 from mango_jax.dataset.grasps import (DEFAULT_ROOT, GRASPS_DIR, TEST_SPLITS, TRAIN_SPLIT, DataConfig,
-                                      check_training_inputs, make_data)
+                                      check_training_inputs, make_data, seen_hands)
 from mango_jax.dataset.priors import PriorConfig, make_priors
+from mango_jax.dataset.robust import (JUDGE_ORDER, aggregate_robust, judge_robust, judge_setting,
+                                      merge_robust)
 from mango_jax.dataset.report import write_report
 
 CONFIGS = {"data": DataConfig, "priors": PriorConfig, "baseline": BaselineConfig}
@@ -90,8 +94,22 @@ def parser() -> argparse.ArgumentParser:
                    help="candidate files (default OUT/candidates/baseline)")
     b.add_argument("--cache", default=None, help="per-object summaries (default OUT/baseline)")
     _run_flags(b)
-    rb = sub.add_parser("robust", help="merge robust labels (experiments/robust_judge.py --all) "
-                        "into the grasp set")
+    rj = sub.add_parser("robust-judge", help="judge the grasp set under the robust variants "
+                        "(MuJoCo C, per pair, resumable)")
+    rj.add_argument("--judged", required=True, help="pair files written (<judged>/<hand>/<object>.npz)")
+    rj.add_argument("--hands", nargs="*", default=None, help="default: the seen hands")
+    rj.add_argument("--objects", nargs="*", default=None, help="default: every pair of the hands")
+    rj.add_argument("--grasps", **grasps_in)
+    rj.add_argument("--out", **root)
+    rj.add_argument("--variants", default=",".join(JUDGE_ORDER),
+                    help="comma-separated, in the cascade's order (default: most selective first)")
+    rj.add_argument("--per-pair", type=int, default=0, help="the first N grasps of a pair (0: all)")
+    rj.add_argument("--no-cascade", action="store_true",
+                    help="run every variant on every grasp (same labels; per-variant survivors "
+                         "over all grasps, for attribution)")
+    rj.add_argument("--nthread", type=int, default=None, help="MuJoCo C threads (default: all cores)")
+    rj.add_argument("--no-progress", action="store_true")
+    rb = sub.add_parser("robust", help="merge robust labels (data robust-judge) into the grasp set")
     rb.add_argument("--judged", required=True, help="the judge's pair files (<judged>/<hand>/<object>.npz)")
     rb.add_argument("--hands", nargs="*", default=None, help="default: the seen hands")
     rb.add_argument("--out", **root)
@@ -130,6 +148,8 @@ def _outputs(a, out: Path) -> list[tuple[Path, str, bool]]:
     if a.cmd == "baseline":
         return [(Path(a.cache or out / "baseline"), "baseline cache", True),
                 (Path(a.candidates or out / "candidates" / "baseline"), "candidates folder", True)]
+    if a.cmd == "robust-judge":
+        return [(Path(a.judged), "robust-judge folder", True)]
     if a.cmd == "robust":
         return [(Path(a.grasps), "grasp set folder", True)] + (
             [(Path(a.json), "summary file", False)] if a.json else [])
@@ -164,9 +184,16 @@ def main(argv: list[str] | None = None) -> int:
                          Path(a.cache or out / "baseline"), a.objects_limit,
                          Path(a.candidates or out / "candidates" / "baseline"), a.objects_per_call,
                          a.nthread, a.phase)
+        elif a.cmd == "robust-judge":
+            from mango_jax.sim import variants as variants_lib
+            variants = variants_lib.by_name(a.variants)
+            sig = judge_setting(variants, a.per_pair, not a.no_cascade)
+            hands = a.hands or seen_hands()
+            judge_robust(Path(a.grasps), Path(a.judged), hands, a.objects, variants, a.per_pair,
+                         not a.no_cascade, a.nthread, progress=not a.no_progress)
+            for h, acc in aggregate_robust(Path(a.judged), hands, variants, sig).items():
+                print(h, json.dumps({k: acc[k] for k in ("pairs", "n", "nominal", "robust")}), flush=True)
         elif a.cmd == "robust":
-            from mango_jax.dataset.robust import merge_robust
-            from mango_jax.dataset.grasps import seen_hands
             summary = merge_robust(Path(a.judged), Path(a.grasps), a.hands or seen_hands())
             text = json.dumps(summary, indent=1)
             print(text)
@@ -176,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(write_report(Path(a.report or out / "graspdata.md"), Path(a.grasps),
                                Path(a.cache or out / "baseline")))
-    except (ValueError, KeyError, FileNotFoundError, OSError) as e:
+    except (ValueError, KeyError, OSError) as e:       # FileNotFoundError is an OSError
         # a KeyError's str() is its quoted key: show its message instead
         print(f"error: {e.args[0] if isinstance(e, KeyError) and e.args else e}", file=sys.stderr)
         return 2

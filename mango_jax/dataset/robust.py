@@ -1,12 +1,16 @@
 """Robust labels in the grasp set (training set v2, issue 18): every stored grasp judged under the
-nominal simulation test and each variant of ``sim.ROBUST_VARIANTS`` (``experiments/robust_judge.py
---all`` writes one file per pair), merged into the grasp set's pair files as ``robust`` [n] bool
-and ``robust_setting`` (what they were judged under). The field model's data then keeps the robust
-grasps (``FieldDataConfig.grasps = "robust"``).
+nominal simulation test and each variant of ``sim.ROBUST_VARIANTS`` (:func:`judge_robust`, one
+file per (hand, object) pair, resumable), then merged into the grasp set's pair files as
+``robust`` [n] bool and ``robust_setting`` (what they were judged under, :func:`merge_robust`).
+The field model's data then keeps the robust grasps (``FieldDataConfig.grasps = "robust"``).
+
+    python -m mango_jax data robust-judge --judged DIR     # or: make robust (both steps)
+    python -m mango_jax data robust --judged DIR
 """
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,12 +18,177 @@ import numpy as np
 from mango_jax.assets.fileio import BadFileError, atomic_path, load_npz
 from mango_jax.dataset.candidates import sim_signature
 
+# The judge's default variant order with the cascade (a grasp leaves at its first failed
+# variant): the most selective first and the most expensive (2 ms step, 2.5 nominal tests) last.
+# Any order gives the same labels; this one runs the fewest rollouts on the committed set.
+JUDGE_ORDER = ("impratio_1", "hand_hulls", "object_16hulls", "kp_x2", "kp_x0.5", "step_2ms")
+PEN_BINS_MM = (0, 2, 4, 6, 10, 1000)
+
+
+def judge_setting(variants, per_pair: int = 0, cascade: bool = False) -> str:
+    """What a pair file is judged under: the nominal signature, the variants, the subset (first
+    ``per_pair`` grasps, 0: all) and the cascade."""
+    d = dict(nominal=sim_signature(), variants=[repr(v) for v in variants], per_pair=per_pair)
+    if cascade:
+        d["cascade"] = True
+    return json.dumps(d, sort_keys=True)
+
+
+def same_labels(a: str, b: str) -> bool:
+    """Two settings give the same robust labels: same nominal test, subset and set of variants
+    (their order and the cascade change only which rollouts run)."""
+    da, db = json.loads(a), json.loads(b)
+    return all(da.get(k) == db.get(k) for k in ("nominal", "per_pair")) and \
+        sorted(da.get("variants", [])) == sorted(db.get("variants", []))
+
+
+def grasp_pairs(grasps_dir: Path, hands, objects=None):
+    """(hand, object, grasp file) per pair under ``grasps_dir``: every object of each hand, or
+    ``objects`` in their order (objects a hand has no file for are left out)."""
+    for h in hands:
+        files = {f.stem: f for f in sorted((Path(grasps_dir) / h).glob("*.npz"))
+                 if not f.name.startswith(".")}
+        if not files:
+            raise FileNotFoundError(f"no grasps of hand {h!r} under {grasps_dir}")
+        for o in (objects or list(files)):
+            if o in files:
+                yield h, o, files[o]
+
+
+def judge_pair(hand: str, obj: str, grasps_file: Path, out: Path, variants, sig: str,
+               per_pair: int = 0, cascade: bool = False, nthread: int | None = None) -> dict | None:
+    """Judge one pair's stored grasps (MuJoCo C) into ``out`` (atomically), unless ``out`` holds
+    labels of the same setting already (then None). Returns the pair's summary.
+
+    The file: the grasp indices, stored success, the nominal and per-variant success /
+    displacement / diverged [V, n], penetration, robust [n], ``evaluated`` [V, n] (which grasps
+    each variant ran) and the wall seconds of the nominal test and of each variant."""
+    from mango_jax import sim
+    if out.is_file():
+        with np.load(out) as z:
+            if same_labels(str(z["setting"]), sig):
+                return None
+    z = load_npz(grasps_file, ("q",), what="grasp file")
+    q = z["q"].astype(np.float32)
+    stored = z["success"].astype(bool) if "success" in z else np.ones(len(q), bool)
+    idx = np.arange(len(q)) if per_pair <= 0 else np.arange(min(per_pair, len(q)))
+    r = sim.evaluate_robust(hand, obj, q[idx], backend="c", variants=variants, nthread=nthread,
+                            prune="cascade" if cascade else False)
+    with atomic_path(out) as tmp:
+        np.savez_compressed(
+            tmp, setting=np.array(sig), hand=np.array(hand), object=np.array(obj), index=idx,
+            stored_success=stored[idx], variants=np.array(r.variants),
+            nominal_success=r.nominal.success, nominal_displacement=r.nominal.displacement,
+            nominal_diverged=r.nominal.diverged, penetration=r.nominal.penetration,
+            success=r.success, displacement=np.stack([x.displacement for x in r.results]),
+            diverged=np.stack([x.diverged for x in r.results]), robust=r.robust, evaluated=r.evaluated,
+            seconds=np.array(r.seconds))
+    return dict(hand=hand, object=obj, **r.summary(), seconds=[round(s, 1) for s in r.seconds])
+
+
+def judge_robust(grasps_dir: Path, judged_dir: Path, hands, objects=None, variants=JUDGE_ORDER,
+                 per_pair: int = 0, cascade: bool = True, nthread: int | None = None,
+                 progress: bool = True) -> list[dict]:
+    """Judge every pair of ``hands`` (``objects``: a subset, in this order) whose file under
+    ``judged_dir/<hand>/<object>.npz`` is missing or has other labels. Resumable: a killed run
+    loses at most the pair it was on. Returns the summaries of the pairs judged now."""
+    from tqdm import tqdm
+    from mango_jax.sim import variants as variants_lib
+    variants = tuple(variants_lib.by_name(list(variants)) if isinstance(next(iter(variants)), str)
+                     else variants)
+    sig = judge_setting(variants, per_pair, cascade)
+    todo = list(grasp_pairs(grasps_dir, hands, objects))
+    out, t0 = [], time.perf_counter()
+    bar = tqdm(todo, desc="robust judge", unit="pair", disable=not progress, dynamic_ncols=True)
+    for hand, obj, path in bar:
+        bar.set_postfix_str(f"{hand}/{obj}")
+        s = judge_pair(hand, obj, path, Path(judged_dir) / hand / f"{obj}.npz", variants, sig,
+                       per_pair, cascade, nthread)
+        if s is not None:
+            out.append(s)
+            bar.write(json.dumps(s) + f" [{time.perf_counter() - t0:.0f} s]")
+    return out
+
+
+def _attribution(files, names, sig) -> dict:
+    """Which variant costs what: robust over the other variants (leave one out), grasps lost to
+    this variant alone, how many variants each grasp fails, failures' displacement (marginal
+    20-40 mm or lost >= 0.1 m), and the robust rate per band of initial penetration."""
+    S, N, P, D = [], [], [], []
+    for f in files:
+        with np.load(f) as z:
+            if str(z["setting"]) != sig:
+                continue
+            S.append(z["success"]), N.append(z["nominal_success"]), P.append(z["penetration"])
+            D.append(z["displacement"])
+    S, N, P, D = np.concatenate(S, 1), np.concatenate(N), np.concatenate(P), np.concatenate(D, 1)
+    rob = N & S.all(0)
+    out = dict(robust_without={}, lost_only_to={}, failures_marginal={}, failures_lost={})
+    for k, v in enumerate(names):
+        others = N & np.delete(S, k, 0).all(0)
+        d = D[k][~S[k]]
+        out["robust_without"][v] = int(others.sum())
+        out["lost_only_to"][v] = int((others & ~S[k]).sum())
+        out["failures_marginal"][v] = int(((d >= 0.02) & (d < 0.04)).sum())
+        out["failures_lost"][v] = int((d >= 0.1).sum())
+    out["variants_failed_histogram"] = np.bincount((~S).sum(0), minlength=len(names) + 1).tolist()
+    b = np.digitize(1e3 * P, PEN_BINS_MM) - 1
+    out["robust_by_penetration_mm"] = {
+        f"{PEN_BINS_MM[i]}-{PEN_BINS_MM[i + 1]}": dict(n=int((b == i).sum()),
+                                                       robust=int(rob[b == i].sum()))
+        for i in range(len(PEN_BINS_MM) - 1)}
+    out["mean_penetration_mm"] = dict(robust=float(1e3 * P[rob].mean()) if rob.any() else None,
+                                      not_robust=float(1e3 * P[~rob].mean()) if (~rob).any() else None)
+    return out
+
+
+def aggregate_robust(judged_dir: Path, hands, variants, sig: str) -> dict:
+    """Per hand: pairs, n, stored and nominal successes, robust (every pair file with the same
+    labels as ``sig``); survivors, seconds and attribution per variant from the files judged in
+    full (no cascade, ``variants`` in this order), ``pairs_full`` of them."""
+    names = [v.name for v in variants]
+    full_sig = judge_setting(variants, json.loads(sig)["per_pair"], cascade=False)
+    per_hand = {}
+    for h in hands:
+        files = sorted((Path(judged_dir) / h).glob("*.npz"))
+        acc = dict(pairs=0, n=0, stored=0, nominal=0, robust=0, survive={v: 0 for v in names},
+                   seconds={v: 0.0 for v in ["nominal"] + names},
+                   diverged={v: 0 for v in ["nominal"] + names}, pairs_below_half=[], pairs_full=0)
+        for f in files:
+            with np.load(f) as z:
+                if not same_labels(str(z["setting"]), sig):
+                    continue
+                acc["pairs"] += 1
+                if z["robust"].mean() < 0.5:
+                    acc["pairs_below_half"].append(f"{f.stem} {int(z['robust'].sum())}/{len(z['index'])}")
+                acc["n"] += len(z["index"])
+                acc["stored"] += int(z["stored_success"].sum())
+                acc["nominal"] += int(z["nominal_success"].sum())
+                acc["robust"] += int(z["robust"].sum())
+                if str(z["setting"]) != full_sig:
+                    continue
+                acc["pairs_full"] += 1
+                acc["diverged"]["nominal"] += int(z["nominal_diverged"].sum())
+                for k, v in enumerate(names):
+                    acc["survive"][v] += int(z["success"][k].sum())
+                    acc["diverged"][v] += int(z["diverged"][k].sum())
+                for k, v in enumerate(["nominal"] + names):
+                    acc["seconds"][v] += float(z["seconds"][k])
+        if acc["n"]:
+            acc["robust_rate"] = acc["robust"] / acc["n"]
+        if acc["pairs_full"]:
+            acc.update(_attribution(files, names, full_sig))
+            acc["grasps_per_s"] = {v: round(acc["n"] / s, 2) for v, s in acc["seconds"].items() if s > 0}
+        per_hand[h] = acc
+    return per_hand
+
 
 def judged_labels(judged: Path, hand: str, obj: str, n: int) -> tuple[np.ndarray, str]:
     """(robust [n] bool, setting) of one pair from the judge's file; raises when the pair was not
     judged over all n grasps with the current nominal test."""
     path = Path(judged) / hand / f"{obj}.npz"
-    fix = f"judge it: python experiments/robust_judge.py --all --hands {hand} --objects {obj}"
+    fix = (f"judge it: python -m mango_jax data robust-judge --judged {judged} --hands {hand} "
+           f"--objects {obj}")
     if not path.is_file():
         raise FileNotFoundError(f"pair {hand}/{obj} has no robust labels ({path} is missing); {fix}")
     z = load_npz(path, ("setting", "index", "robust"), what="robust-judge file")
@@ -36,20 +205,16 @@ def merge_robust(judged: Path, grasps_dir: Path, hands: list[str]) -> dict:
     (atomically, other arrays unchanged). Every pair is checked before the first write.
     Returns {hand: {pairs, n, robust, pairs_below: {object: robust}}} (below 80 robust)."""
     todo, summary = [], {}
-    for h in hands:
-        files = sorted(f for f in (Path(grasps_dir) / h).glob("*.npz") if not f.name.startswith("."))
-        if not files:
-            raise FileNotFoundError(f"no grasps of hand {h!r} under {grasps_dir}")
+    for h, obj, f in grasp_pairs(grasps_dir, hands):
         s = summary.setdefault(h, dict(pairs=0, n=0, robust=0, pairs_below={}))
-        for f in files:
-            z = load_npz(f, ("q",), what="grasp file")
-            rob, setting = judged_labels(judged, h, f.stem, len(z["q"]))
-            todo.append((f, z, rob, setting))
-            s["pairs"] += 1
-            s["n"] += len(rob)
-            s["robust"] += int(rob.sum())
-            if rob.sum() < 80:
-                s["pairs_below"][f.stem] = int(rob.sum())
+        z = load_npz(f, ("q",), what="grasp file")
+        rob, setting = judged_labels(judged, h, obj, len(z["q"]))
+        todo.append((f, z, rob, setting))
+        s["pairs"] += 1
+        s["n"] += len(rob)
+        s["robust"] += int(rob.sum())
+        if rob.sum() < 80:
+            s["pairs_below"][obj] = int(rob.sum())
     for f, z, rob, setting in todo:
         arrays = {k: z[k] for k in z if k not in ("robust", "robust_setting")}
         with atomic_path(f) as tmp:
