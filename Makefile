@@ -18,8 +18,11 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# The suite is compile-bound (XLA on one core per process): one pytest worker per core, a test
+# file's tests kept on one worker so its module fixtures are built once.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --durations=25
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
 
 demo: $(STAMP)
 	$(BIN)/python -m mango_jax demo --object $(DEMO_OBJECT) --out runs
