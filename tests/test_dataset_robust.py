@@ -49,9 +49,20 @@ def test_merge_writes_the_judges_labels_and_keeps_everything_else(sets):
     # the field data keeps exactly the robust rows, in order
     hm = handmodel.hand_model(HAND)
     nom = fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="nominal"), grasps)
-    rob = fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="robust"), grasps)
+    rob = fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="robust", max_penetration=0),
+                              grasps)
     np.testing.assert_array_equal(rob.q, nom.q[np.concatenate(want)])
     assert len(rob.val) >= 2 and len(rob.train) + len(rob.val) == len(rob.q)
+    # the penetration bound (v2's default) drops the robust grasps that start deeper than it
+    pen = g["penetration"]
+    bound = float(np.median(pen[g["robust"]]))
+    cut = fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="robust", max_penetration=bound),
+                              grasps)
+    np.testing.assert_array_equal(cut.q, nom.q[g["robust"] & (pen <= bound)])
+    assert 0 < len(cut.q) < len(rob.q)
+    with pytest.raises(ValueError, match="max_penetration must be >= 0"):
+        fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="robust", max_penetration=-1),
+                            grasps)
 
 
 def test_merge_refuses_a_missing_or_partial_pair_before_writing(sets):

@@ -44,6 +44,11 @@ class FieldDataConfig:
     # Which stored grasps: "robust" (training set v2: nominal success and every variant of
     # sim.ROBUST_VARIANTS, `data robust` merges the labels) or "nominal" (every stored grasp).
     grasps: str = "nominal"
+    # With grasps="robust" (training set v2), kept grasps also start at most this deep in the
+    # object (m; the simulation test's penetration at q; 0 = no bound). Deeper grasps hold by the
+    # solver pushing bodies apart more than by friction: their robust rate falls with depth
+    # (experiments/results/robust.md, "Penetration"). "nominal" (the set v1 was trained on) keeps all.
+    max_penetration: float = 0.01
     val_fraction: float = 0.05        # held out per (hand, object) pair
     split_seed: int = 0
     init: InitConfig = InitConfig()
@@ -148,6 +153,11 @@ def load_hand_grasps(hm: HandModel, objects: list[str], cfg: FieldDataConfig,
                              "`python -m mango_jax data robust --judged DIR` or train on "
                              "--config.data.grasps=nominal")
         keep &= z["robust"]
+        if cfg.max_penetration < 0:
+            raise ValueError(f"data.max_penetration must be >= 0 (m; 0: no bound), got "
+                             f"{cfg.max_penetration}")
+        if cfg.max_penetration > 0:
+            keep &= np.asarray(z["penetration"]) <= cfg.max_penetration
     elif cfg.grasps != "nominal":
         raise ValueError(f"unknown data.grasps {cfg.grasps!r}; valid: robust, nominal")
     q = np.asarray(z["q"], np.float32)[keep]

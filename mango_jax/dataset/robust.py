@@ -113,16 +113,14 @@ def judge_robust(grasps_dir: Path, judged_dir: Path, hands, objects=None, varian
 def _attribution(files, names, sig) -> dict:
     """Which variant costs what: robust over the other variants (leave one out), grasps lost to
     this variant alone, how many variants each grasp fails, failures' displacement (marginal
-    20-40 mm or lost >= 0.1 m), and the robust rate per band of initial penetration."""
-    S, N, P, D = [], [], [], []
+    20-40 mm or lost >= 0.1 m), from the pair files judged in full."""
+    S, N, D = [], [], []
     for f in files:
         with np.load(f) as z:
             if str(z["setting"]) != sig:
                 continue
-            S.append(z["success"]), N.append(z["nominal_success"]), P.append(z["penetration"])
-            D.append(z["displacement"])
-    S, N, P, D = np.concatenate(S, 1), np.concatenate(N), np.concatenate(P), np.concatenate(D, 1)
-    rob = N & S.all(0)
+            S.append(z["success"]), N.append(z["nominal_success"]), D.append(z["displacement"])
+    S, N, D = np.concatenate(S, 1), np.concatenate(N), np.concatenate(D, 1)
     out = dict(robust_without={}, lost_only_to={}, failures_marginal={}, failures_lost={})
     for k, v in enumerate(names):
         others = N & np.delete(S, k, 0).all(0)
@@ -132,20 +130,27 @@ def _attribution(files, names, sig) -> dict:
         out["failures_marginal"][v] = int(((d >= 0.02) & (d < 0.04)).sum())
         out["failures_lost"][v] = int((d >= 0.1).sum())
     out["variants_failed_histogram"] = np.bincount((~S).sum(0), minlength=len(names) + 1).tolist()
-    b = np.digitize(1e3 * P, PEN_BINS_MM) - 1
-    out["robust_by_penetration_mm"] = {
-        f"{PEN_BINS_MM[i]}-{PEN_BINS_MM[i + 1]}": dict(n=int((b == i).sum()),
-                                                       robust=int(rob[b == i].sum()))
-        for i in range(len(PEN_BINS_MM) - 1)}
-    out["mean_penetration_mm"] = dict(robust=float(1e3 * P[rob].mean()) if rob.any() else None,
-                                      not_robust=float(1e3 * P[~rob].mean()) if (~rob).any() else None)
     return out
+
+
+def penetration_bands(penetration: np.ndarray, robust: np.ndarray) -> dict:
+    """Robust rate per band of initial penetration (the nominal test's, m) and the mean
+    penetration of robust and other grasps (mm)."""
+    P, rob = 1e3 * np.asarray(penetration), np.asarray(robust, bool)
+    b = np.digitize(P, PEN_BINS_MM) - 1
+    return dict(
+        robust_by_penetration_mm={f"{PEN_BINS_MM[i]}-{PEN_BINS_MM[i + 1]}":
+                                  dict(n=int((b == i).sum()), robust=int(rob[b == i].sum()))
+                                  for i in range(len(PEN_BINS_MM) - 1)},
+        mean_penetration_mm=dict(robust=float(P[rob].mean()) if rob.any() else None,
+                                 not_robust=float(P[~rob].mean()) if (~rob).any() else None))
 
 
 def aggregate_robust(judged_dir: Path, hands, variants, sig: str) -> dict:
     """Per hand: pairs, n, stored and nominal successes, robust (every pair file with the same
-    labels as ``sig``); survivors, seconds and attribution per variant from the files judged in
-    full (no cascade, ``variants`` in this order), ``pairs_full`` of them."""
+    labels as ``sig``) and the robust rate per band of initial penetration; survivors, seconds
+    and attribution per variant from the files judged in full (no cascade, ``variants`` in this
+    order), ``pairs_full`` of them."""
     names = [v.name for v in variants]
     full_sig = judge_setting(variants, json.loads(sig)["per_pair"], cascade=False)
     per_hand = {}
@@ -154,10 +159,12 @@ def aggregate_robust(judged_dir: Path, hands, variants, sig: str) -> dict:
         acc = dict(pairs=0, n=0, stored=0, nominal=0, robust=0, survive={v: 0 for v in names},
                    seconds={v: 0.0 for v in ["nominal"] + names},
                    diverged={v: 0 for v in ["nominal"] + names}, pairs_below_half=[], pairs_full=0)
+        pen, rob = [], []
         for f in files:
             with np.load(f) as z:
                 if not same_labels(str(z["setting"]), sig):
                     continue
+                pen.append(z["penetration"]), rob.append(z["robust"])
                 acc["pairs"] += 1
                 if z["robust"].mean() < 0.5:
                     acc["pairs_below_half"].append(f"{f.stem} {int(z['robust'].sum())}/{len(z['index'])}")
@@ -176,6 +183,7 @@ def aggregate_robust(judged_dir: Path, hands, variants, sig: str) -> dict:
                     acc["seconds"][v] += float(z["seconds"][k])
         if acc["n"]:
             acc["robust_rate"] = acc["robust"] / acc["n"]
+            acc.update(penetration_bands(np.concatenate(pen), np.concatenate(rob)))
         if acc["pairs_full"]:
             acc.update(_attribution(files, names, full_sig))
             acc["grasps_per_s"] = {v: round(acc["n"] / s, 2) for v, s in acc["seconds"].items() if s > 0}
