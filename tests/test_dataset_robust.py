@@ -126,3 +126,24 @@ def test_judge_writes_a_pair_file_and_resumes(tmp_path):
     agg = robust.aggregate_robust(judged, [hand], variants.by_name(names),
                                   robust.judge_setting(variants.by_name(names), 1, True))
     assert (agg[hand]["pairs"], agg[hand]["n"]) == (1, 1)
+
+
+def test_configs_saved_before_v2_read_as_trained_on_every_grasp(tmp_path):
+    """A release or workdir config without data.grasps (v1 and earlier) was trained on the nominal
+    set: it loads as such, and a run started then does not resume on the robust set."""
+    import dataclasses
+    import json
+    from mango_jax import config as config_lib
+    from mango_jax.train import field
+    from mango_jax.train.runs import check_resumable
+    assert field.load_release().cfg.data.grasps == "nominal"         # the committed v1 release
+    cfg = field.FieldTrainConfig()
+    d = config_lib.config_to_dict(cfg)
+    del d["data"]["grasps"]
+    assert field.saved_config(d).data.grasps == "nominal"
+    (tmp_path / "config.json").write_text(json.dumps(d))
+    robust = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, grasps="robust"))
+    with pytest.raises(ValueError, match="differs in \\['data'\\]"):
+        check_resumable(tmp_path, robust, field._RESUMABLE, legacy=field._legacy)
+    check_resumable(tmp_path, dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, grasps="nominal")),
+                    field._RESUMABLE, legacy=field._legacy)

@@ -71,7 +71,7 @@ def schedule_from(release: str | Path) -> field_train.FieldTrainConfig:
     blob = flax.serialization.msgpack_restore(Path(release).read_bytes())
     if not isinstance(blob, dict) or blob.get("format") != field_train.FORMAT:
         raise ValueError(f"{release} is not a {field_train.FORMAT} release")
-    cfg = config_lib.config_from_dict(json.loads(blob["config"]), field_train.FieldTrainConfig)
+    cfg = field_train.saved_config(json.loads(blob["config"]))
     d = field_train.FieldTrainConfig()
     return dataclasses.replace(cfg, time_limit_s=d.time_limit_s, log_every=d.log_every)
 

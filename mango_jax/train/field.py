@@ -324,7 +324,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
 
     validate(cfg)
     workdir = Path(workdir)
-    check_resumable(workdir, cfg, _RESUMABLE)
+    check_resumable(workdir, cfg, _RESUMABLE, legacy=_legacy)
     data = load_data(cfg)
     steps = total_steps(cfg, data.n_train)
     workdir.mkdir(parents=True, exist_ok=True)
@@ -405,12 +405,26 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
 
 # ------------------------------------------------------------------------------------ release
 
+def _legacy(d: dict) -> dict:
+    """A saved config dict with the keys whose default changed since filled as they were then:
+    configs saved before training set v2 (no ``data.grasps``) were trained on every stored grasp."""
+    d = dict(d, data=dict(d.get("data", {})))
+    d["data"].setdefault("grasps", "nominal")
+    return d
+
+
+def saved_config(d: dict) -> FieldTrainConfig:
+    """A FieldTrainConfig from a saved dict (workdir config.json, release); a key it lacks takes
+    its default (or its old value, :func:`_legacy`)."""
+    return config_lib.config_from_dict(_legacy(d), FieldTrainConfig)
+
+
 def load_checkpoint(workdir: str | os.PathLike) -> tuple[FieldTrainConfig, Any, int, FieldData]:
     workdir = Path(workdir)
     if not (workdir / "config.json").is_file():
         raise FileNotFoundError(f"{workdir / 'config.json'} not found; is {workdir} a field-model "
                                 "workdir (python -m mango_jax train --workdir ...)?")
-    cfg = config_lib.config_from_dict(json.loads((workdir / "config.json").read_text()), FieldTrainConfig)
+    cfg = saved_config(json.loads((workdir / "config.json").read_text()))
     data = load_data(cfg)
     steps = total_steps(cfg, data.n_train)
     mngr = checkpoint_manager(workdir, cfg.keep_checkpoints)
@@ -462,7 +476,7 @@ def load_release(path: str | os.PathLike = RELEASE, encoder: str | os.PathLike |
                          "with python -m mango_jax train export") from None
     if not isinstance(blob, dict) or blob.get("format") != FORMAT:
         raise ValueError(f"{path} is not a {FORMAT} release (format {blob.get('format') if isinstance(blob, dict) else None!r})")
-    cfg = config_lib.config_from_dict(json.loads(blob["config"]), FieldTrainConfig)
+    cfg = saved_config(json.loads(blob["config"]))
     enc = Path(encoder) if encoder else encoder_path(cfg)
     if not enc.is_file():
         enc = assets.PACKAGE_DATA / blob["encoder_file"]

@@ -18,14 +18,16 @@ def checkpoint_manager(workdir: Path, keep: int):
     return ocp.CheckpointManager((Path(workdir) / "checkpoints").resolve(), options=options)
 
 
-def check_resumable(workdir: Path, cfg, resumable: set[str]) -> None:
+def check_resumable(workdir: Path, cfg, resumable: set[str], legacy=None) -> None:
     """Raise ValueError if ``workdir`` holds a run whose config differs from ``cfg`` outside the
-    ``resumable`` fields."""
+    ``resumable`` fields. ``legacy`` (dict -> dict) fills keys whose default changed since."""
     path = Path(workdir) / "config.json"
     if not path.is_file():
         return
+    saved = json.loads(path.read_text())
+    saved = legacy(saved) if legacy else saved
     # a key added to the config since that run was started reads as its default there
-    old = _with_defaults(json.loads(path.read_text()), json.loads(json.dumps(config_to_dict(type(cfg)()))))
+    old = _with_defaults(saved, json.loads(json.dumps(config_to_dict(type(cfg)()))))
     new = json.loads(json.dumps(config_to_dict(cfg)))
     diff = sorted(k for k in set(old) | set(new) if k not in resumable and old.get(k) != new.get(k))
     if diff:
