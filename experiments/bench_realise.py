@@ -40,6 +40,8 @@ def main(argv=None) -> int:
     p.add_argument("--batches", default="100,1000")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--out", default=None)
+    p.add_argument("--record", default=None, help="also write a results record (eval.records) here")
+    p.add_argument("--device-note", default="", help="the record's device text, after the device kind")
     a = p.parse_args(argv)
     batches = [int(b) for b in a.batches.split(",") if b]
     if a.out:
@@ -58,6 +60,18 @@ def main(argv=None) -> int:
                 fileio.atomic_write(a.out, json.dumps(rows, indent=1))
     if a.out:
         fileio.atomic_write(a.out, json.dumps(rows, indent=1))
+    if a.record:
+        import shlex
+        import sys
+        from mango_jax.eval import records
+        cols = ["hand", "batch", "grasps/s", "ms per batch", "first call (s, compilation included)"]
+        records.write_record(
+            a.record, command="python experiments/bench_realise.py " + " ".join(
+                shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:])),
+            device=f"{dev.device_kind} ({dev.platform}){', ' + a.device_note if a.device_note else ''}",
+            columns=cols, rows=[[r["hand"], r["batch"], r["grasps_per_s"], r["ms_per_batch"],
+                                 r["first_call_s"]] for r in rows],
+            numbers=dict(rows=rows), note=f"object {a.object}, best of {a.repeats} calls after the first")
     return 0
 
 

@@ -38,7 +38,38 @@ RESULTS = ROOT / "experiments" / "results"
 def write_record(path: Path, per_hand: dict, variants, command: str, n_per_pair: int,
                  report_only: bool = False) -> None:
     names = [v.name for v in variants]
-    columns = ["hand", "pairs", "n", "nominal"] + names + ["robust", "robust %"]
+    if any(a["pairs_full"] < a["pairs"] for a in per_hand.values() if a["n"]):
+        columns = ["hand", "pairs", "grasps", "nominal reproduced", "robust", "robust %",
+                   "robust, starting <= 10 mm deep", "mean start depth robust / other (mm)"]
+        rows = _cascade_rows(per_hand)
+    else:
+        columns = ["hand", "pairs", "n", "nominal"] + names + ["robust", "robust %"]
+        rows = _full_rows(per_hand, names)
+    _write(path, per_hand, variants, command, n_per_pair, report_only, columns, rows)
+
+
+def _cascade_rows(per_hand: dict) -> list[list]:
+    """Per hand (and all): counts and robust rates; the variants' survivors are not comparable
+    across cascade files (each ran only the grasps the earlier ones passed)."""
+    rows, tot = [], dict(pairs=0, n=0, nominal=0, robust=0, shallow=0)
+    for h, a in per_hand.items():
+        if not a["n"]:
+            continue
+        shallow = sum(b["robust"] for k, b in a["robust_by_penetration_mm"].items()
+                      if float(k.split("-")[1]) <= 10)
+        m = a["mean_penetration_mm"]
+        rows.append([h, a["pairs"], a["n"], a["nominal"], a["robust"], round(100 * a["robust_rate"], 1),
+                     shallow, f"{m['robust']:.1f} / {m['not_robust']:.1f}"])
+        for k in ("pairs", "n", "nominal", "robust"):
+            tot[k] += a[k]
+        tot["shallow"] += shallow
+    if len(rows) > 1:
+        rows.append(["all", tot["pairs"], tot["n"], tot["nominal"], tot["robust"],
+                     round(100 * tot["robust"] / tot["n"], 1), tot["shallow"], ""])
+    return rows
+
+
+def _full_rows(per_hand: dict, names: list[str]) -> list[list]:
     rows = []
     tot = dict(pairs=0, n=0, nominal=0, robust=0, **{v: 0 for v in names})
     for h, a in per_hand.items():
@@ -53,6 +84,10 @@ def write_record(path: Path, per_hand: dict, variants, command: str, n_per_pair:
     if tot["n"]:
         rows.append(["all", tot["pairs"], tot["n"], tot["nominal"]] + [tot[v] for v in names]
                     + [tot["robust"], round(100 * tot["robust"] / tot["n"], 1)])
+    return rows
+
+
+def _write(path, per_hand, variants, command, n_per_pair, report_only, columns, rows) -> None:
     numbers = dict(per_hand=per_hand, per_pair=n_per_pair,
                    variants=[dict(name=v.name, kind=v.kind, description=v.description,
                                   set=list(v.set), scale=list(v.scale), hand_collision=v.hand_collision,
@@ -64,8 +99,8 @@ def write_record(path: Path, per_hand: dict, variants, command: str, n_per_pair:
                    nominal=json.loads(dataset.sim_signature()))
     records.write_record(path, command=command, device="2-core CPU (MuJoCo C, 2 threads)",
                          columns=columns, rows=rows, numbers=numbers,
-                         note="survivors per variant among grasps that are nominal successes; "
-                              "robust = nominal and every variant"
+                         note=("survivors per variant among grasps that are nominal successes; "
+                               if "robust %" == columns[-1] else "") + "robust = nominal and every variant"
                               + ("; aggregated from pair files judged by the same command without "
                                  "--report" if report_only else ""))
 

@@ -41,9 +41,10 @@ class FieldDataConfig:
     # Pairing of a sample's q0 with its grasp: "nearest" draws q0 facing the grasp's palm (the
     # network learns the grasp to realise from a given start), "uniform" independently of it.
     q0: str = "nearest"
-    # Which stored grasps: "robust" (training set v2: nominal success and every variant of
-    # sim.ROBUST_VARIANTS, `data robust` merges the labels) or "nominal" (every stored grasp).
-    grasps: str = "nominal"
+    # Which stored grasps: "robust" (training set v2, the default: nominal success and every
+    # variant of sim.ROBUST_VARIANTS, labels merged by `make robust`) or "nominal" (every stored
+    # grasp: the set the v1 release was trained on).
+    grasps: str = "robust"
     # With grasps="robust" (training set v2), kept grasps also start at most this deep in the
     # object (m; the simulation test's penetration at q; 0 = no bound). Deeper grasps hold by the
     # solver pushing bodies apart more than by friction: their robust rate falls with depth
