@@ -63,6 +63,25 @@ def test_table1_run_resumes_and_tabulates(release, tmp_path):
     json.dumps({"|".join(k): v for k, v in res.items()})
 
 
+def test_shards_split_the_jobs_and_tabulate_together(release, tmp_path, capsys):
+    """Two shards (as two GPUs' processes would) write disjoint halves; the table reads both, an
+    unsharded rerun finds nothing left. A bad --shard fails before any work."""
+    from mango_jax.eval import cli
+    cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=2, seeds=(0, 1, 2),
+                            objects_limit=1, backends=("c",), nthread=1, release=str(release),
+                            realise=RealiseConfig(steps=4))
+    jobs = table1.eval_jobs(cfg)
+    parts = [table1.shard_jobs(jobs, (i, 2)) for i in range(2)]
+    assert sorted(parts[0] + parts[1]) == sorted(jobs) and not set(parts[0]) & set(parts[1])
+    assert [table1.run(cfg, tmp_path, progress=False, shard=(i, 2))["done"] for i in range(2)] == [2, 1]
+    assert table1.run(cfg, tmp_path, progress=False)["done"] == 0
+    assert len(table1.table(tmp_path)[("barrett", "cmap.test", "c")]["per_seed"]) == 3
+    for bad in ("2/2", "1", "a/b"):
+        assert cli.main(["run", "--out", str(tmp_path / "x"), "--shard", bad]) == 2
+        assert "shard" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
 def test_table1_robust_columns_beside_nominal(release, tmp_path):
     cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=3, seeds=(0,),
                             objects_limit=1, backends=("c",), nthread=2, release=str(release),

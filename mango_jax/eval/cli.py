@@ -31,15 +31,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--device", default="unknown", help="the machine that ran it, for the record")
     p.add_argument("--command", default=None, help="the command that made the results, for the record")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--shard", default="0/1", help="run: only shard I of N of the jobs (one process "
+                   "per GPU or host, same --out); then `eval table` once all have finished")
     args, rest = p.parse_known_args(argv)
     try:
         cfg = config_lib.apply_overrides(T.EvalConfig(), config_lib.parse_cli_overrides(rest))
         T.validate(cfg)
+        i, sep, n = args.shard.partition("/")
+        if not (sep and i.isdigit() and n.isdigit()):
+            raise ValueError(f"--shard {args.shard!r}: write I/N, e.g. --shard 0/2")
+        shard = (int(i), int(n))
+        T.shard_jobs([], shard)                      # checks 0 <= I < N before any work
         ensure_writable(args.out, "--out folder")
         if args.markdown:
             ensure_writable(args.markdown, "--markdown file", is_dir=False)
         if cmd == "run":
-            print(json.dumps(T.run(cfg, args.out, progress=not args.no_progress)))
+            print(json.dumps(T.run(cfg, args.out, progress=not args.no_progress, shard=shard)))
+            if shard[1] > 1:          # the other shards' files may not exist yet
+                print(f"shard {shard[0]}/{shard[1]} done; tabulate with `python -m mango_jax eval "
+                      f"table --out {args.out}` once every shard has finished")
+                return 0
         res = T.table(args.out, cfg if cmd == "run" else None)
         saved = cfg if cmd == "run" else config_lib.config_from_dict(
             json.loads((Path(args.out) / "config.json").read_text()), T.EvalConfig)

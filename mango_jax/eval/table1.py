@@ -69,6 +69,15 @@ def missing_jobs(cfg: EvalConfig, out: Path) -> list[tuple[str, str, str, int]]:
     return [j for j in eval_jobs(cfg) if not result_path(out, *j).is_file()]
 
 
+def shard_jobs(jobs: list, shard: tuple[int, int] = (0, 1)) -> list:
+    """Shard i of n: every n-th job from the i-th. Processes that run the n shards (one per GPU,
+    or per host) write disjoint result files; ``eval table`` reads them all afterwards."""
+    i, n = shard
+    if not (n >= 1 and 0 <= i < n):
+        raise ValueError(f"shard {i}/{n}: write I/N with 0 <= I < N (e.g. --shard 0/2 and --shard 1/2)")
+    return jobs[i::n]
+
+
 def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) -> int:
     """Add robust labels (``robust_<backend>``) to result files that lack them; returns how many."""
     from tqdm import tqdm
@@ -145,16 +154,18 @@ def validate(cfg: EvalConfig) -> EvalConfig:
     return cfg
 
 
-def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float | None = None) -> dict:
-    """Synthesise and judge every missing (hand, split, object, seed); returns counts and times.
+def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float | None = None,
+        shard: tuple[int, int] = (0, 1)) -> dict:
+    """Synthesise and judge every missing (hand, split, object, seed) of ``shard`` (i, n: the
+    i-th of n disjoint parts, :func:`shard_jobs`); returns counts and times.
     ``deadline`` (time.monotonic()): start no job after it (stats["stopped"] = "deadline")."""
     from tqdm import tqdm
     from mango_jax.train import field as field_train
 
     out = Path(out)
     validate(cfg)
-    jobs = eval_jobs(cfg)
-    todo = missing_jobs(cfg, out)
+    jobs = shard_jobs(eval_jobs(cfg), shard)
+    todo = [j for j in jobs if not result_path(out, *j).is_file()]
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
     # Files judged before robust=true was asked for get their robust labels (no new synthesis).
