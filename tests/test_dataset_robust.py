@@ -22,11 +22,13 @@ OBJECTS = ("contactdb+alarm_clock", "contactdb+hammer")
 
 @pytest.fixture()
 def sets(tmp_path):
-    """(grasps dir, judged dir): two shadowhand pairs copied from the committed files."""
+    """(grasps dir, judged dir): two shadowhand pairs copied from the committed files, the grasp
+    files as they were before the merge (without robust labels)."""
     g, j = tmp_path / "grasps" / HAND, tmp_path / "judged" / HAND
     g.mkdir(parents=True), j.mkdir(parents=True)
     for o in OBJECTS:
-        shutil.copy(GRASPS_DIR / HAND / f"{o}.npz", g)
+        z = dict(np.load(GRASPS_DIR / HAND / f"{o}.npz"))
+        np.savez(g / f"{o}.npz", **{k: v for k, v in z.items() if k not in ("robust", "robust_setting")})
         shutil.copy(JUDGED / HAND / f"{o}.npz", j)
     return tmp_path / "grasps", tmp_path / "judged"
 

@@ -24,7 +24,10 @@ TINY = T.FieldTrainConfig(
     net=FieldNetConfig(d=16, heads=2, knn=4, local_blocks=1, global_blocks=1, cross_blocks=1, dz=8,
                        pair_hidden=(16, 8)),
     batch_size=2, lr=1e-3, warmup_steps=0, epochs=0.02, train_hands=("barrett",),
-    train_objects=OBJECTS, log_every=2, eval_every=1000, val_max=2, ckpt_every=3)
+    train_objects=OBJECTS, log_every=2, eval_every=1000, val_max=2, ckpt_every=3,
+    # fixed data: the step counts of these tests are epochs over barrett's 284 nominal training
+    # grasps of OBJECTS (the robust default keeps 122)
+    data=fd.FieldDataConfig(grasps="nominal"))
 
 
 @pytest.fixture(scope="module")

@@ -158,7 +158,7 @@ FIELD = ["train", "--config.net.d=16", "--config.net.heads=2", "--config.net.knn
          "--config.net.local_blocks=1", "--config.net.global_blocks=1", "--config.net.cross_blocks=1",
          "--config.net.dz=8", "--config.net.pair_hidden=16,8", "--config.batch_size=2",
          "--config.lr=1e-3", "--config.warmup_steps=0", "--config.epochs=0.0845",   # 12 steps
-         "--config.train_hands=barrett",
+         "--config.train_hands=barrett", "--config.data.grasps=nominal",   # 284 train grasps
          "--config.train_objects=contactdb+alarm_clock,contactdb+hammer", "--config.log_every=4",
          "--config.eval_every=1000", "--config.val_max=2", "--config.ckpt_every=3", "--no-progress"]
 F_STEPS, F_CKPT, F_LOG = 12, 3, 4

@@ -27,7 +27,8 @@ def hm():
 @pytest.fixture(scope="module")
 def data(hm):
     prims = fd.load_primitives(list(OBJECTS))
-    hg = fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig())
+    # the nominal set: the loss checks below were built on its first validation grasp
+    hg = fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="nominal"))
     return prims, hg
 
 
