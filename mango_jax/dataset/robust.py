@@ -94,8 +94,9 @@ def judge_robust(grasps_dir: Path, judged_dir: Path, hands, objects=None, varian
     loses at most the pair it was on. Returns the summaries of the pairs judged now."""
     from tqdm import tqdm
     from mango_jax.sim import variants as variants_lib
-    variants = tuple(variants_lib.by_name(list(variants)) if isinstance(next(iter(variants)), str)
-                     else variants)
+    variants = tuple(variants_lib.by_name([v])[0] if isinstance(v, str) else v for v in variants)
+    if not variants:
+        raise ValueError("no variants to judge under; name at least one (sim.ROBUST_VARIANTS)")
     sig = judge_setting(variants, per_pair, cascade)
     todo = list(grasp_pairs(grasps_dir, hands, objects))
     out, t0 = [], time.perf_counter()
