@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# The field release at the paper's full schedule (150 epochs), trained across device calls. Run the
+# same command every call, each within the machine's idle window after the last:
+#   run(command="ENCODER=1 END=580 bash experiments/device/field_long.sh", carry=[".whl_slim"])   # first
+#   run(command="END=580 bash experiments/device/field_long.sh", carry=[".whl_slim"])             # next
+# First call (ENCODER=1): the robot encoder v2 pair (encoders.sh), then the field model with the new
+# encoder starts in a detached process (it outlives the call while the machine stays held). Every
+# call waits until END s, then returns the metrics, a release exported from the latest checkpoint
+# and that checkpoint (field_ckpt.tgz.*). On a fresh machine, put those parts (cat them) unpacked
+# under .field_ckpt/ and carry it (with the v2 encoder committed): the run resumes from it. Once
+# training has ended and >= 150 s are left, the synthesis speed of the new release is measured.
+set -uo pipefail
+t0=$(date +%s); END=${END:-580}
+if [ ! -d /tmp/site/mujoco ]; then
+  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
+fi
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+WD=/tmp/runs/field; ENC=/tmp/enc_v2; L=/tmp/logs; mkdir -p $L /tmp/runs
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a $OUT/device.txt
+git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
+trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
+running() { pgrep -f "mango_jax train --workdir $WD" > /dev/null; }
+left() { echo $(( END - ($(date +%s) - t0) )); }
+
+# 1. Encoder v2 (first call). The working tree is copied afresh every call, so the v2 files are kept
+# in $ENC and put into the package before anything reads the encoder (training, export, bench).
+if [ "${ENCODER:-0}" = 1 ] && [ ! -f $ENC/robot_encoder.msgpack ]; then
+  ENC_TL=${ENC_TL:-200} source experiments/device/encoders.sh
+  mkdir -p $ENC && cp $OUT/robot_encoder.msgpack $OUT/robot_encoder_nokin.msgpack $ENC/
+  cp $OUT/pretrain_eval.json $OUT/encoder_v2.json $L/ 2>/dev/null
+fi
+[ -f $ENC/robot_encoder.msgpack ] && cp $ENC/*.msgpack mango_jax/data/
+sha256sum mango_jax/data/robot_encoder.msgpack | tee -a $OUT/device.txt
+
+# 2. The field model: start (or resume from a carried checkpoint) unless it runs or has ended.
+if [ -d .field_ckpt ] && [ ! -d $WD/checkpoints ]; then mkdir -p $WD && cp -r .field_ckpt/. $WD/; fi
+if ! running && [ ! -f $WD/done ]; then
+  echo "field: starting at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+  XLA_PYTHON_CLIENT_MEM_FRACTION=0.6 setsid nohup python3 -m mango_jax train --workdir $WD --no-progress \
+    --config.epochs=150 --config.eval_every=6000 --config.ckpt_every=2000 > $WD.log 2>&1 < /dev/null &
+  sleep 5
+fi
+while running && [ $(left) -gt 45 ]; do
+  sleep 20; tail -1 $WD/metrics.jsonl 2>/dev/null | cut -c1-240
+done
+# ended = the run's summary line says it stopped at its last step (not by a limit or a crash)
+running || { grep '"total_steps"' $WD.log | grep -q '"stopped": null' && touch $WD/done; }
+tail -3 $WD.log | cut -c1-800
+cp $WD/metrics.jsonl $WD/config.json $L/ 2>/dev/null; cp $WD.log $L/field_train.log
+
+# 3. Return the latest finished checkpoint (split under the 16 MiB a file may have) and a release.
+S=$(ls $WD/checkpoints 2>/dev/null | grep -E '^[0-9]+$' | sort -n | tail -1)
+if [ -n "$S" ]; then
+  tar czf /tmp/field_ckpt.tgz -C $WD config.json metrics.jsonl checkpoints/$S
+  split -b 12m -d /tmp/field_ckpt.tgz $OUT/field_ckpt.tgz.
+  XLA_PYTHON_CLIENT_MEM_FRACTION=0.1 python3 -m mango_jax train export --workdir $WD --out $OUT/field_model.msgpack 2>&1 | tail -1
+  echo "checkpoint step $S returned at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+fi
+
+# 4. Training over and time left: synthesis speed of the new release (issue 19 item 5).
+if [ -f $WD/done ] && [ -f $OUT/field_model.msgpack ] && [ $(left) -gt 150 ]; then
+  cp $OUT/field_model.msgpack mango_jax/data/field_model.msgpack
+  timeout $(( $(left) - 15 )) python3 experiments/bench_realise.py --hands ${HANDS:-barrett,allegro} \
+    --batches ${BATCHES:-1000,100} --out $L/bench_realise.json 2>&1 | grep -v Warn | tail -20
+fi
+echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
