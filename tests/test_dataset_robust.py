@@ -15,7 +15,8 @@ from mango_jax.dataset.grasps import load_grasps
 from mango_jax.dataset.robust import merge_robust
 from mango_jax.hands import handmodel
 
-JUDGED = Path(__file__).resolve().parent.parent / "experiments" / "results" / "robust_trainset_all"
+RESULTS = Path(__file__).resolve().parent.parent / "experiments" / "results"
+JUDGED, CANDIDATES = RESULTS / "robust_trainset_all", RESULTS / "graspdata_candidates"
 HAND = "shadowhand"
 OBJECTS = ("contactdb+alarm_clock", "contactdb+hammer")
 
@@ -149,3 +150,44 @@ def test_configs_saved_before_v2_read_as_trained_on_every_grasp(tmp_path):
         check_resumable(tmp_path, robust, field._RESUMABLE, legacy=field._legacy)
     check_resumable(tmp_path, dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, grasps="nominal")),
                     field._RESUMABLE, legacy=field._legacy)
+
+
+def test_robust_rounds_label_count_and_keep_robust_grasps_first(tmp_path):
+    """DataConfig.keep='robust' on a copy of one allegro pair (one judged round of 256: 157
+    successes, the pair file keeps 150 of them with robust labels, 60 within 10 mm): the round's
+    labels come from the pair file where it has them, the other successes are judged now; the
+    pair is kept again with its counted grasps first, and the judge's old file no longer fits."""
+    import json
+    from mango_jax.dataset.grasps import DataConfig, make_data
+    from mango_jax.dataset.robust import q_digest
+    hand, obj = "allegro", "contactdb+hammer"
+    cand, out, judged = tmp_path / "cand", tmp_path / "grasps", tmp_path / "judged"
+    for d, src in ((cand, CANDIDATES / hand / f"{obj}.r0.npz"), (out, GRASPS_DIR / hand / f"{obj}.npz"),
+                   (judged, JUDGED / hand / f"{obj}.npz")):
+        (d / hand).mkdir(parents=True)
+        shutil.copy(src, d / hand)
+    cfg = DataConfig(keep="robust", max_rounds=1)
+    make_data([hand], [obj], cfg, out, backend="c", cand=cand, phase="judge", nthread=2)
+    z, old = np.load(cand / hand / f"{obj}.r0.npz"), np.load(GRASPS_DIR / hand / f"{obj}.npz")
+    lab = np.load(tmp_path / "cand_robust" / hand / f"{obj}.r0.npz")
+    ok, src = z["success"], lab["source"]
+    assert ok.sum() == 157 and len(old["q"]) == 150
+    np.testing.assert_array_equal(src > 0, ok)                  # every success labelled, only they
+    assert (src == 2).sum() == 7 and not lab["robust"][~ok].any()
+    pos = {(int(s), int(k)): i for i, (s, k) in enumerate(zip(old["seed"], old["key_index"]))}
+    for i in np.nonzero(src == 1)[0]:                           # copied labels are the pair's
+        assert lab["robust"][i] == old["robust"][pos[(int(z["seed"][i]), int(z["key_index"][i]))]]
+    new = np.load(out / hand / f"{obj}.npz")
+    st = json.loads(str(new["stats"]))
+    counted = lab["robust"] & ok & (z["penetration"] <= cfg.max_penetration)
+    c_new = new["robust"] & (new["penetration"] <= cfg.max_penetration)
+    k = int(c_new.sum())
+    assert st["n_counted"] == counted.sum() and st["n_kept_counted"] == k >= 60
+    assert c_new[:k].all() and not c_new[k:].any()              # counted grasps first
+    assert new["success"].all() and len(new["q"]) == 150
+    mtime = (tmp_path / "cand_robust" / hand / f"{obj}.r0.npz").stat().st_mtime_ns
+    make_data([hand], [obj], cfg, out, backend="c", cand=cand, phase="judge", nthread=2)
+    assert (tmp_path / "cand_robust" / hand / f"{obj}.r0.npz").stat().st_mtime_ns == mtime  # reused
+    assert q_digest(new["q"]) != q_digest(old["q"])
+    with pytest.raises(BadFileError, match="other grasps"):
+        merge_robust(judged, out, [hand])

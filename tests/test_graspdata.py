@@ -81,6 +81,8 @@ def test_rounds_ahead_follows_the_success_rate():
     assert dataset.rounds_ahead(90, 2, cfg) == 1
     assert dataset.rounds_ahead(0, 1, cfg) == 15      # nothing held yet: all rounds left
     assert dataset.rounds_ahead(20, 16, cfg) == 0
+    robust = dataclasses.replace(cfg, keep="robust", min_robust=80)   # counts robust grasps
+    assert dataset.target(robust) == 80 and dataset.rounds_ahead(20, 2, robust) == 6  # 60 at 10/round
 
 
 def test_batched_over_objects_matches_one_object_calls():

@@ -18,7 +18,8 @@ from mango_jax.dataset.field_data import (FieldBatch, FieldDataConfig, HandGrasp
                                           primitives_path)
 from mango_jax.dataset.grasps import (DEFAULT_ROOT, GRASPS_DIR, TEST_SPLITS, TRAIN_SPLIT, DataConfig,
                                       finalize_pair, joint_diversity, load_grasps, make_data,
-                                      near_duplicate_keep, pair_path, rounds_ahead, seen_hands)
+                                      near_duplicate_keep, pair_path, rounds_ahead, seen_hands,
+                                      target)
 from mango_jax.dataset.priors import PriorConfig, contact_prior, hand_surface_points, make_priors
 from mango_jax.dataset.report import write_report
 
@@ -27,6 +28,6 @@ __all__ = ["BaselineConfig", "DEFAULT_ROOT", "DataConfig", "FieldBatch", "FieldD
            "baseline_table", "candidate_path", "contact_prior", "data_hash", "finalize_pair",
            "hand_surface_points", "is_judged", "joint_diversity", "judge_file", "load_grasps",
            "load_hand_grasps", "load_primitives", "make_batch", "make_data", "make_priors",
-           "near_duplicate_keep", "object_geometry", "pair_path", "primitives_path", "rounds_ahead",
+           "near_duplicate_keep", "object_geometry", "pair_path", "primitives_path", "rounds_ahead", "target",
            "run_baseline", "seen_hands", "sim_signature", "stable_seed", "synth_objects",
            "write_report"]

@@ -20,6 +20,7 @@ import numpy as np
 
 from mango_jax import assets
 from mango_jax.assets.fileio import atomic_write
+from mango_jax.dataset import robust as robust_lib
 from mango_jax.dataset.candidates import (Judge, candidate_path, is_judged, load_npz, npz_bytes,
                                           sim_signature, stable_seed, synth_objects)
 from mango_jax.optim import synth as synth_lib
@@ -43,6 +44,12 @@ class DataConfig:
     dup_trans: float = 0.01
     dup_rot: float = 0.15
     dup_joint: float = 0.15
+    # keep="robust" (training set v2): a pair is done at min_robust successes that are also robust
+    # (sim.ROBUST_VARIANTS) and start at most max_penetration (m) deep, and those are kept first;
+    # "nominal": done at min_per_pair successes of the nominal test.
+    keep: str = "nominal"
+    min_robust: int = 80
+    max_penetration: float = 0.01
     seed: int = 0
     synth: synth_lib.SynthConfig = synth_lib.SynthConfig()
 
@@ -108,21 +115,37 @@ def _judged_rounds(cand: Path, hand: str, obj: str) -> list[dict]:
     return out
 
 
+def target(cfg: DataConfig) -> int:
+    """Grasps that count (:func:`counted`) a pair needs before it is done."""
+    return cfg.min_robust if cfg.keep == "robust" else cfg.min_per_pair
+
+
+def counted(z: dict, robust: np.ndarray | None, cfg: DataConfig) -> np.ndarray:
+    """[n] bool: the judged round's candidates that count towards :func:`target` (successes; with
+    keep="robust" also robust and at most max_penetration deep; robust: [n] labels)."""
+    ok = np.asarray(z["success"], bool)
+    if cfg.keep == "robust":
+        ok = ok & robust & (np.asarray(z["penetration"]) <= cfg.max_penetration)
+    return ok
+
+
 def rounds_ahead(n_ok: int, n_judged_rounds: int, cfg: DataConfig) -> int:
-    """Rounds to synthesise now for a pair with n_ok successes in n_judged_rounds judged rounds:
-    as many as its success rate so far says it needs to reach ``min_per_pair`` (at least one,
-    at most the rounds left). Synthesising them in one go, instead of one round per
+    """Rounds to synthesise now for a pair with n_ok counted candidates (:func:`counted`) in
+    n_judged_rounds judged rounds: as many as their rate so far says it needs to reach
+    :func:`target` (at least one, at most the rounds left). Synthesising them in one go, instead of one round per
     synthesise-judge trip, matters on hosts where the accelerator and the judge are apart.
     Round seeds depend only on (hand, object, round), so the candidates are the same either way."""
     left = cfg.max_rounds - n_judged_rounds
     if n_judged_rounds == 0 or left <= 0:
         return min(1, max(left, 0))
     rate = max(n_ok, 1) / (n_judged_rounds * cfg.n_candidates)   # >= 1 success: no division by 0
-    return int(np.clip(math.ceil((cfg.min_per_pair - n_ok) / (rate * cfg.n_candidates)), 1, left))
+    return int(np.clip(math.ceil((target(cfg) - n_ok) / (rate * cfg.n_candidates)), 1, left))
 
 
-def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path) -> dict:
-    """Keep the diverse successes of every judged round of one pair; write the pair file."""
+def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path,
+                  labels: list[np.ndarray] | None = None) -> dict:
+    """Keep the diverse successes of every judged round of one pair; write the pair file.
+    labels: robust labels [n] per round (keep="robust"; they go into the pair file too)."""
     rounds = _judged_rounds(cand, hand.name, obj_name)
     if not rounds:
         raise FileNotFoundError(f"no judged candidates of {hand.name}/{obj_name} under {cand}")
@@ -130,8 +153,17 @@ def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path) -
     f = {k: np.concatenate([z[k] for z in rounds]) for k in rounds[0] if k not in skip}
     q = f["q"]
     ok = np.nonzero(f["success"])[0]
-    # Lowest energy first, so the greedy filter keeps the better of two near-duplicates.
-    ok = ok[np.argsort(f["energy"][ok], kind="stable")]
+    # Lowest energy first, so the greedy filter keeps the better of two near-duplicates; with
+    # keep="robust" the counted grasps first, so the cap never drops one for a nominal-only one.
+    robust = cnt = None
+    if cfg.keep == "robust":
+        if labels is None or len(labels) != len(rounds):
+            raise ValueError(f"keep='robust' needs robust labels for each of the {len(rounds)} rounds")
+        robust = np.concatenate(labels)
+        cnt = np.concatenate([counted(z, r, cfg) for z, r in zip(rounds, labels)])
+        ok = ok[np.lexsort((f["energy"][ok], ~cnt[ok]))]
+    else:
+        ok = ok[np.argsort(f["energy"][ok], kind="stable")]
     uniq = ok[near_duplicate_keep(q[ok], cfg)]
     keep = uniq[:cfg.max_per_pair]
     stats = dict(hand=hand.name, object=obj_name, n_candidates=int(len(q)), n_success=int(len(ok)),
@@ -140,28 +172,37 @@ def finalize_pair(hand, obj_name: str, cfg: DataConfig, cand: Path, out: Path) -
                  synth_seconds=round(float(sum(z["synth_seconds"] for z in rounds)), 2),
                  sim_seconds=round(float(sum(z["sim_seconds"] for z in rounds)), 2),
                  diversity=joint_diversity(q[keep]), success_rate=float(len(ok) / len(q)))
+    if cnt is not None:
+        stats.update(n_counted=int(cnt.sum()), n_kept_counted=int(cnt[keep].sum()))
     arrays = dict(joint_names=np.asarray(hand.joint_names), hand=np.asarray(hand.name),
                   object=np.asarray(obj_name), stats=np.asarray(json.dumps(stats)),
                   config=np.asarray(json.dumps(dataclasses.asdict(cfg))),
                   sim_config=np.asarray(sim_signature()),
                   **{k: v[keep] for k, v in f.items() if k != "simulated"})
     arrays["q"] = arrays["q"].astype(np.float32)
+    if robust is not None:
+        arrays.update(robust=robust[keep], robust_setting=np.asarray(robust_lib.round_setting()))
     atomic_write(pair_path(out, hand.name, obj_name), npz_bytes(**arrays))
     return stats
 
 
 def _pair_open(out: Path, hand: str, obj: str, cfg: DataConfig) -> bool:
     """A pair still needs work: no pair file, one judged under another simulation setting, or
-    one finalised short of ``min_per_pair`` successes with rounds left (e.g. judged on a CPU
-    host); its candidates are reused."""
+    one finalised short of :func:`target` with rounds left (e.g. judged on a CPU host), or
+    (keep="robust") one short that was not yet kept from labelled rounds; its candidates are
+    reused."""
     p = pair_path(out, hand, obj)
     if not p.is_file():
         return True
     with np.load(p) as z:
         st = json.loads(str(z["stats"]))
         stale = "sim_config" not in z.files or str(z["sim_config"]) != sim_signature()
+        n_robust = (int((z["robust"] & (z["penetration"] <= cfg.max_penetration)).sum())
+                    if "robust" in z.files else -1)
     if stale:
         return True
+    if cfg.keep == "robust":    # short, and rounds left or not yet kept robust-first
+        return n_robust < cfg.min_robust and (st["rounds"] < cfg.max_rounds or "n_counted" not in st)
     return st["n_success"] < cfg.min_per_pair and st["rounds"] < cfg.max_rounds
 
 
@@ -169,7 +210,8 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
               cfg: DataConfig = DataConfig(), out: Path = DEFAULT_ROOT / "grasps",
               backend: str = "auto", max_minutes: float | None = None,
               cand: Path = DEFAULT_ROOT / "candidates",
-              phase: str = "all", nthread: int | None = None) -> list[dict]:
+              phase: str = "all", nthread: int | None = None,
+              robust_dir: Path | None = None) -> list[dict]:
     """Generate the training set, round by round over all pending pairs of a hand.
 
     Round r synthesises ``n_candidates`` per pair still short of ``min_per_pair`` successes
@@ -179,12 +221,18 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
     successes go to ``out/<hand>/<obj>.npz``. Every file is written atomically and existing
     ones are reused, so an interrupted run resumes. phase: 'synth' (candidates only, e.g. on
     a GPU host), 'judge' (simulate and finalise existing candidates) or 'all'.
+    keep="robust": a round's nominal successes are also judged under the robust variants
+    (``robust_dir/<hand>/<obj>.r<k>.npz``, default ``<cand>_robust``; in every phase, since the
+    plan depends on them), and pairs are counted and kept by :func:`counted`.
     """
     from tqdm import tqdm
     from mango_jax import hands as hands_lib
     import jax
     if phase not in ("all", "synth", "judge"):
         raise ValueError(f"phase={phase!r}; valid: 'all', 'synth', 'judge'")
+    if cfg.keep not in ("nominal", "robust"):
+        raise ValueError(f"config keep={cfg.keep!r}; valid: 'nominal', 'robust'")
+    rdir = Path(robust_dir) if robust_dir else Path(str(cand) + "_robust")
     hand_names = hand_names or seen_hands()
     object_names = object_names or assets.split_objects(TRAIN_SPLIT)
     check_training_inputs(hand_names, object_names)
@@ -199,12 +247,24 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
         hg = fn = None
         judge = Judge(hand, backend, cfg.prefilter_dist, nthread)
         n_ok = {o: 0 for o in pending}
+
+        def labels_of(o, judged):
+            if cfg.keep != "robust":
+                return None
+            return [robust_lib.label_round(z, robust_lib.round_label_path(rdir, hn, o, r), hand, o,
+                                           pair_path(out, hn, o), nthread=nthread)
+                    for r, z in enumerate(judged)]
+
+        def n_counted(o):
+            judged = _judged_rounds(cand, hn, o)
+            labels = labels_of(o, judged) or [None] * len(judged)
+            return sum(int(counted(z, r, cfg).sum()) for z, r in zip(judged, labels)), judged
+
         for rnd in range(cfg.max_rounds):
             jobs = []           # (object, round): this round of every short pair, and the
             for o in pending:   # rounds ahead its success rate so far says it will need
-                judged = _judged_rounds(cand, hn, o)
-                n_ok[o] = sum(int(z["success"].sum()) for z in judged)
-                if len(judged) != rnd or n_ok[o] >= cfg.min_per_pair:
+                n_ok[o], judged = n_counted(o)
+                if len(judged) != rnd or n_ok[o] >= target(cfg):
                     continue        # done with this round, enough successes, or unjudged
                 if phase == "judge":    # every round synthesised so far, in order
                     rs = list(itertools.takewhile(lambda r: candidate_path(cand, hn, o, r).is_file(),
@@ -237,7 +297,7 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
                     judge.submit(names[i], pth)
                 finished = True
             for o, z in judge.results():
-                n_ok[o] = sum(int(zz["success"].sum()) for zz in _judged_rounds(cand, hn, o))
+                n_ok[o] = n_counted(o)[0]
                 bar.update()
                 bar.set_postfix(obj=o.split("+")[-1], ok=f"{int(z['success'].sum())}/{len(z['q'])}")
             bar.close()
@@ -252,10 +312,10 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
             judged = _judged_rounds(cand, hn, o)
             # 'judge' finalises with what was synthesised (no accelerator for more rounds); a
             # later 'all' run reopens pairs left short (see _pair_open).
-            complete = len(judged) == cfg.max_rounds or n_ok[o] >= cfg.min_per_pair
+            complete = len(judged) == cfg.max_rounds or n_ok[o] >= target(cfg)
             unjudged = candidate_path(cand, hn, o, len(judged)).is_file()
             if judged and (complete or (phase == "judge" and not unjudged)):
-                st = finalize_pair(hand, o, cfg, cand, out)
+                st = finalize_pair(hand, o, cfg, cand, out, labels_of(o, judged))
                 done.append(st)
                 tqdm.write(json.dumps(st))
     return done

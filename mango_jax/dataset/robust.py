@@ -9,6 +9,7 @@ The field model's data then keeps the robust grasps (``FieldDataConfig.grasps = 
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -42,6 +43,11 @@ def same_labels(a: str, b: str) -> bool:
         sorted(da.get("variants", [])) == sorted(db.get("variants", []))
 
 
+def q_digest(q: np.ndarray) -> str:
+    """Content hash of a pair's grasps q [n, Q] (float32): a label file belongs to these grasps."""
+    return hashlib.sha256(np.ascontiguousarray(q, np.float32).tobytes()).hexdigest()[:16]
+
+
 def grasp_pairs(grasps_dir: Path, hands, objects=None):
     """(hand, object, grasp file) per pair under ``grasps_dir``: every object of each hand, or
     ``objects`` in their order (objects a hand has no file for are left out)."""
@@ -64,12 +70,12 @@ def judge_pair(hand: str, obj: str, grasps_file: Path, out: Path, variants, sig:
     displacement / diverged [V, n], penetration, robust [n], ``evaluated`` [V, n] (which grasps
     each variant ran) and the wall seconds of the nominal test and of each variant."""
     from mango_jax import sim
-    if out.is_file():
-        with np.load(out) as z:
-            if same_labels(str(z["setting"]), sig):
-                return None
     z = load_npz(grasps_file, ("q",), what="grasp file")
     q = z["q"].astype(np.float32)
+    if out.is_file():
+        with np.load(out) as j:     # the same labels of these very grasps (a re-kept pair: judge again)
+            if same_labels(str(j["setting"]), sig) and str(j.get("q_digest", "")) == q_digest(q):
+                return None
     stored = z["success"].astype(bool) if "success" in z else np.ones(len(q), bool)
     idx = np.arange(len(q)) if per_pair <= 0 else np.arange(min(per_pair, len(q)))
     r = sim.evaluate_robust(hand, obj, q[idx], backend="c", variants=variants, nthread=nthread,
@@ -77,6 +83,7 @@ def judge_pair(hand: str, obj: str, grasps_file: Path, out: Path, variants, sig:
     with atomic_path(out) as tmp:
         np.savez_compressed(
             tmp, setting=np.array(sig), hand=np.array(hand), object=np.array(obj), index=idx,
+            q_digest=np.array(q_digest(q)),
             stored_success=stored[idx], variants=np.array(r.variants),
             nominal_success=r.nominal.success, nominal_displacement=r.nominal.displacement,
             nominal_diverged=r.nominal.diverged, penetration=r.nominal.penetration,
@@ -109,6 +116,56 @@ def judge_robust(grasps_dir: Path, judged_dir: Path, hands, objects=None, varian
             out.append(s)
             bar.write(json.dumps(s) + f" [{time.perf_counter() - t0:.0f} s]")
     return out
+
+
+def round_label_path(robust_dir: Path, hand: str, obj: str, rnd: int) -> Path:
+    return Path(robust_dir) / hand / f"{obj}.r{rnd}.npz"
+
+
+def round_setting(variants=JUDGE_ORDER) -> str:
+    """The setting :func:`label_round` judges under (also the pair files' ``robust_setting``)."""
+    from mango_jax.sim import variants as variants_lib
+    variants = tuple(variants_lib.by_name([v])[0] if isinstance(v, str) else v for v in variants)
+    return judge_setting(variants, 0, cascade=True)
+
+
+def label_round(z: dict, out: Path, hand, obj: str, pair_file: Path | None = None,
+                variants=JUDGE_ORDER, nthread: int | None = None) -> np.ndarray:
+    """Robust labels [n] bool of one judged candidate round ``z`` (its nominal failures False),
+    kept in ``out`` (atomically; reused while the setting and the round's grasps are the same).
+    A nominal success also stored in ``pair_file`` with robust labels of the same setting (same
+    seed and key index) takes that label; the others are judged now (MuJoCo C, cascade). Lets
+    the data stage count and keep robust grasps per round (``DataConfig.keep = "robust"``)."""
+    from mango_jax import sim
+    from mango_jax.sim import variants as variants_lib
+    variants = tuple(variants_lib.by_name([v])[0] if isinstance(v, str) else v for v in variants)
+    sig, digest = round_setting(variants), q_digest(z["q"])
+    out = Path(out)
+    if out.is_file():
+        with np.load(out) as r:
+            if same_labels(str(r["setting"]), sig) and str(r["q_digest"]) == digest:
+                return r["robust"].astype(bool)
+    n = len(z["q"])
+    robust, source = np.zeros(n, bool), np.zeros(n, np.int8)   # 0 nominal failure, 1 pair file, 2 judged
+    nominal = np.asarray(z["success"], bool)
+    if pair_file is not None and Path(pair_file).is_file():
+        p = load_npz(pair_file, ("seed", "key_index"), what="grasp file")
+        if "robust" in p and same_labels(str(p.get("robust_setting", "{}")), sig):
+            stored = {(int(s), int(k)): bool(r) for s, k, r in zip(p["seed"], p["key_index"], p["robust"])}
+            for i in np.nonzero(nominal)[0]:
+                key = (int(z["seed"][i]), int(z["key_index"][i]))
+                if key in stored:
+                    robust[i], source[i] = stored[key], 1
+    todo = np.nonzero(nominal & (source == 0))[0]
+    t0 = time.perf_counter()
+    if len(todo):
+        r = sim.evaluate_robust(hand, obj, np.asarray(z["q"], np.float32)[todo], backend="c",
+                                variants=variants, nthread=nthread, prune="cascade")
+        robust[todo], source[todo] = r.robust, 2
+    with atomic_path(out) as tmp:
+        np.savez_compressed(tmp, setting=np.array(sig), q_digest=np.array(digest), robust=robust,
+                            source=source, seconds=np.array(time.perf_counter() - t0))
+    return robust
 
 
 def _attribution(files, names, sig) -> dict:
@@ -192,20 +249,23 @@ def aggregate_robust(judged_dir: Path, hands, variants, sig: str) -> dict:
     return per_hand
 
 
-def judged_labels(judged: Path, hand: str, obj: str, n: int) -> tuple[np.ndarray, str]:
-    """(robust [n] bool, setting) of one pair from the judge's file; raises when the pair was not
-    judged over all n grasps with the current nominal test."""
+def judged_labels(judged: Path, hand: str, obj: str, q: np.ndarray) -> tuple[np.ndarray, str]:
+    """(robust [n] bool, setting) of one pair with grasps q [n, Q] from the judge's file; raises
+    when these grasps were not all judged with the current nominal test."""
+    n = len(q)
     path = Path(judged) / hand / f"{obj}.npz"
     fix = (f"judge it: python -m mango_jax data robust-judge --judged {judged} --hands {hand} "
            f"--objects {obj}")
     if not path.is_file():
         raise FileNotFoundError(f"pair {hand}/{obj} has no robust labels ({path} is missing); {fix}")
-    z = load_npz(path, ("setting", "index", "robust"), what="robust-judge file")
+    z = load_npz(path, ("setting", "index", "robust", "q_digest"), what="robust-judge file")
     setting = str(z["setting"])
     if json.loads(setting).get("nominal") != sim_signature():
         raise BadFileError(f"{path} was judged with another nominal simulation test; {fix}")
     if len(z["index"]) != n or not np.array_equal(z["index"], np.arange(n)):
         raise BadFileError(f"{path} covers {len(z['index'])} of the pair's {n} grasps; {fix}")
+    if str(z["q_digest"]) != q_digest(q):
+        raise BadFileError(f"{path} was judged on other grasps than the pair file's; {fix}")
     return z["robust"].astype(bool), setting
 
 
@@ -217,7 +277,7 @@ def merge_robust(judged: Path, grasps_dir: Path, hands: list[str]) -> dict:
     for h, obj, f in grasp_pairs(grasps_dir, hands):
         s = summary.setdefault(h, dict(pairs=0, n=0, robust=0, pairs_below={}))
         z = load_npz(f, ("q",), what="grasp file")
-        rob, setting = judged_labels(judged, h, obj, len(z["q"]))
+        rob, setting = judged_labels(judged, h, obj, z["q"])
         todo.append((f, z, rob, setting))
         s["pairs"] += 1
         s["n"] += len(rob)
