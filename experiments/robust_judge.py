@@ -132,7 +132,10 @@ def main(argv=None) -> int:
         robust.judge_robust(GRASPS, out_dir, hands, objects, variants, n_per_pair, a.cascade, a.nthread)
     per_hand = robust.aggregate_robust(out_dir, hands, variants, sig)
     for h, acc in per_hand.items():
-        print(h, json.dumps({k: acc[k] for k in ("pairs", "n", "nominal", "survive", "robust")}),
+        # per-variant survivors only from files judged in full (a cascade file ran each variant
+        # only on what the earlier ones passed)
+        keys = ("pairs", "n", "nominal", "robust") + (("survive",) if acc["pairs_full"] else ())
+        print(h, json.dumps({k: acc[k] for k in keys}),
               "grasps/s", json.dumps(acc.get("grasps_per_s", {})), flush=True)
     if a.record:
         cmd = "python experiments/robust_judge.py " + " ".join(shlex.quote(x) for x in (argv or sys.argv[1:]))

@@ -64,9 +64,11 @@ def eval_jobs(cfg: EvalConfig) -> list[tuple[str, str, str, int]]:
             for o in assets.split_objects(s)[:cfg.objects_limit or None] for seed in cfg.seeds]
 
 
-def missing_jobs(cfg: EvalConfig, out: Path) -> list[tuple[str, str, str, int]]:
-    """The jobs without a result file in ``out`` (none: nothing to synthesise, no release read)."""
-    return [j for j in eval_jobs(cfg) if not result_path(out, *j).is_file()]
+def missing_jobs(cfg: EvalConfig, out: Path, shard: tuple[int, int] = (0, 1)
+                 ) -> list[tuple[str, str, str, int]]:
+    """The jobs of ``shard`` without a result file in ``out`` (none: nothing to synthesise, no
+    release read)."""
+    return [j for j in shard_jobs(eval_jobs(cfg), shard) if not result_path(out, *j).is_file()]
 
 
 def shard_jobs(jobs: list, shard: tuple[int, int] = (0, 1)) -> list:
@@ -165,7 +167,7 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float
     out = Path(out)
     validate(cfg)
     jobs = shard_jobs(eval_jobs(cfg), shard)
-    todo = [j for j in jobs if not result_path(out, *j).is_file()]
+    todo = missing_jobs(cfg, out, shard)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
     # Files judged before robust=true was asked for get their robust labels (no new synthesis).
