@@ -55,8 +55,11 @@ class Hand:
 
     @functools.cached_property
     def mjx_model(self):
+        import jax
         from mujoco import mjx
-        return mjx.put_model(self.mj_model)
+        # this process's device: put_model's default, jax.devices()[0], is process 0's in a
+        # multi-process run (jax.distributed)
+        return mjx.put_model(self.mj_model, device=jax.local_devices()[0])
 
     def spec(self, visual: bool = False) -> mujoco.MjSpec:
         """The hand's MjSpec; with ``visual=True`` the visual meshes are kept (needs assets)."""

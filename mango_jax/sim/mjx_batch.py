@@ -83,7 +83,7 @@ def pad_convex(c: ConvexMesh, pad: HullPad, name: str = "hull") -> ConvexMesh:
 
 def _put_padded(m: mujoco.MjModel, pad: HullPad, name: str):
     """mjx.put_model of a padded scene model, its hull slots' convex data padded to ``pad``."""
-    mx = mjx.put_model(m)
+    mx = mjx.put_model(m, device=jax.local_devices()[0])   # not process 0's (jax.distributed)
     ob = m.body(OBJECT_BODY).id
     slots = np.flatnonzero(m.geom_bodyid == ob)
     slots = slots[m.geom_type[slots] == mujoco.mjtGeom.mjGEOM_MESH]

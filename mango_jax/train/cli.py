@@ -105,8 +105,20 @@ def field_main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None,
                    help="export: release file (default <workdir>/field_model.msgpack)")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--distributed", action="store_true",
+                   help="fit: one of several processes (jax.distributed; every process runs the same "
+                        "command on a shared workdir); the cluster's environment or the next three "
+                        "flags say where the others are")
+    p.add_argument("--coordinator", default=None, help="with --distributed: HOST:PORT of process 0")
+    p.add_argument("--num-processes", type=int, default=None)
+    p.add_argument("--process-id", type=int, default=None)
     args, rest = p.parse_known_args(argv)
     try:
+        if args.distributed or args.coordinator:
+            if cmd != "fit":
+                raise ValueError(f"--distributed is for fit; {cmd} runs in one process")
+            from mango_jax.train.runs import init_distributed
+            init_distributed(args.coordinator, args.num_processes, args.process_id)
         overrides = config_lib.parse_cli_overrides(rest)
         if cmd == "fit":
             cfg = F.validate(config_lib.apply_overrides(F.FieldTrainConfig(), overrides))

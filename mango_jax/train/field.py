@@ -98,9 +98,10 @@ def validate(cfg: FieldTrainConfig) -> FieldTrainConfig:
         raise ValueError(f"config encoder={cfg.encoder!r}: neither {sorted(ENCODERS)} nor a release file")
     if cfg.net.d % cfg.net.heads:
         raise ValueError(f"config net.d={cfg.net.d} must be divisible by net.heads={cfg.net.heads}")
-    n_dev = jax.local_device_count()
+    n_dev = jax.device_count()
     if cfg.batch_size % n_dev:
-        raise ValueError(f"batch_size {cfg.batch_size} must be divisible by the {n_dev} local devices")
+        raise ValueError(f"batch_size {cfg.batch_size} must be divisible by the {n_dev} devices "
+                         f"({jax.process_count()} process(es))")
     return cfg
 
 
@@ -243,8 +244,17 @@ def eval_step(params, batch: fd.FieldBatch, key: jax.Array, mask: jax.Array, *, 
                 contact_n=jnp.sum(err_mask).astype(jnp.float32))
 
 
+def _one_device(tree):
+    """Replicated arrays as their copy on this process's first device (the validation batches are
+    built there; a jit mixing them with arrays over several devices is refused)."""
+    return jax.tree_util.tree_map(
+        lambda x: x.addressable_data(0) if isinstance(x, jax.Array) and len(x.sharding.device_set) > 1
+        else x, tree)
+
+
 def evaluate(params, data: FieldData, cfg: FieldTrainConfig) -> dict:
     """Validation metrics per hand and overall, on fixed q0 and z draws (the same every call)."""
+    params = _one_device(params)
     out, tot = {}, {}
     b = cfg.batch_size
     for h, g in enumerate(data.grasps):
@@ -296,16 +306,30 @@ def for_jit(fm: "FieldModel") -> "FieldModel":
 # ------------------------------------------------------------------------------------ loop
 
 def _mesh() -> Mesh:
-    return Mesh(np.asarray(jax.local_devices()), ("data",))
+    """Every device of every process (one process, or several with ``jax.distributed``)."""
+    return Mesh(np.asarray(jax.devices()), ("data",))
 
 
 def _shard_batch(batch, mesh: Mesh):
-    """Split every array's leading (batch) axis over the mesh's devices."""
-    return jax.device_put(batch, NamedSharding(mesh, P("data")))
+    """Split every array's leading (batch) axis over the mesh's devices. With several processes
+    each builds the same global batch (same keys) and puts the rows of its own devices."""
+    return _put(batch, NamedSharding(mesh, P("data")))
 
 
 def _replicate(tree, mesh: Mesh):
-    return jax.device_put(tree, NamedSharding(mesh, P()))
+    return _put(tree, NamedSharding(mesh, P()))
+
+
+def _put(tree, sharding: NamedSharding):
+    """device_put onto ``sharding``; with several processes (where device_put only reaches this
+    process's devices) from the host value, which every process holds the same."""
+    if jax.process_count() == 1:
+        return jax.device_put(tree, sharding)
+
+    def one(x):
+        x = np.asarray(x)
+        return jax.make_array_from_callback(x.shape, sharding, lambda idx: x[idx])
+    return jax.tree_util.tree_map(one, tree)
 
 
 def init_state(key: jax.Array, cfg: FieldTrainConfig, data: FieldData, steps: int) -> TrainState:
@@ -327,8 +351,12 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
     check_resumable(workdir, cfg, _RESUMABLE, legacy=_legacy)
     data = load_data(cfg)
     steps = total_steps(cfg, data.n_train)
+    # Several processes (jax.distributed) share the workdir: process 0 writes the files, all of
+    # them take part in the (orbax, multi-process) checkpoints.
+    main = jax.process_index() == 0
     workdir.mkdir(parents=True, exist_ok=True)
-    atomic_write(workdir / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
+    if main:
+        atomic_write(workdir / "config.json", json.dumps(config_lib.config_to_dict(cfg), indent=1) + "\n")
     mesh = _mesh()
     key = jax.random.key(cfg.seed)
     k_init, k_data, k_loss = jax.random.split(key, 3)
@@ -339,21 +367,23 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
         state = restore_latest(mngr, state)
     state = _replicate(state, mesh)
     start = int(state.step)
-    truncate_metrics(workdir / "metrics.jsonl", start)
+    if main:
+        truncate_metrics(workdir / "metrics.jsonl", start)
     mcfg = model_config(cfg)
     n_par = sum(x.size for x in jax.tree_util.tree_leaves(state.params))
-    print(f"train: workdir {workdir.resolve()} | hands {[h.name for h in data.hands]} | "
+    print(f"train{'' if jax.process_count() == 1 else f' (process {jax.process_index()} of {jax.process_count()})'}: "
+          f"workdir {workdir.resolve()} | hands {[h.name for h in data.hands]} | "
           f"{data.n_train} train grasps, {sum(len(g.val) for g in data.grasps)} val | objects "
           f"{len(data.objects)} ({cfg.data.objects}) | fields {cfg.fields} | encoder {cfg.encoder} | "
-          f"params {n_par} | devices {jax.local_device_count()} | data {data.data_hash} | "
+          f"params {n_par} | devices {jax.device_count()} | data {data.data_hash} | "
           f"{'resumed at step ' + str(start) if resumed else 'from scratch'} -> {steps} steps "
           f"({cfg.epochs:g} epochs)", flush=True)
     log_path = workdir / "metrics.jsonl"
     n_h = len(data.hands)
-    window, t_start = MetricsWindow(workdir, start, cfg.log_every), time.perf_counter()
+    window, t_start = MetricsWindow(workdir, start, cfg.log_every, write=main), time.perf_counter()
     t_clock = s_clock = None
     stopped = None
-    bar = tqdm(total=steps, initial=start, disable=not progress, dynamic_ncols=True, desc="train")
+    bar = tqdm(total=steps, initial=start, disable=not (progress and main), dynamic_ncols=True, desc="train")
     with Interrupt() as intr:
         for s in range(start, steps):
             h = s % n_h
@@ -379,11 +409,12 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
                 record = dict(record or {"step": done}, val=val)
                 bar.write(f"step {done}: val l_reg {val['all']['l_reg']:.4f} "
                           f"(prior z {val['all']['l_reg_prior']:.4f}), kl {val['all']['kl']:.2f}")
-            if record is not None:
+            if record is not None and main:
                 with open(log_path, "a") as f:
                     f.write(json.dumps(record) + "\n")
             stop = save_or_stop(mngr, state, done, steps, cfg.ckpt_every, t_start,
-                                cfg.time_limit_s, intr.hit, to_host=True, window=window)
+                                cfg.time_limit_s, intr.hit, to_host=jax.process_count() == 1,
+                                window=window)
             bar.update(1)
             if stop:
                 stopped = stop

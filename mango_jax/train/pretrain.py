@@ -154,7 +154,7 @@ def init_state(key: jax.Array, cfg: PretrainConfig, n_keypoints: int) -> TrainSt
         params = init_params(key, cfg, n_keypoints)
         return TrainState(step=jnp.zeros((), jnp.int32), params=params,
                           opt_state=make_optimizer(cfg).init(params))
-    return jax.device_put(jax.jit(make)(key), jax.devices()[0])
+    return jax.device_put(jax.jit(make)(key), jax.local_devices()[0])
 
 
 def _terms(params: dict, batch: PairBatch, cfg: PretrainConfig, no_kin: bool):

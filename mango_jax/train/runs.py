@@ -73,6 +73,23 @@ def restore_latest(mngr, target):
     raise ValueError(f"no checkpoint under {mngr.directory} could be restored; remove it to start over")
 
 
+def init_distributed(coordinator: str | None, num_processes: int | None, process_id: int | None) -> None:
+    """Join a multi-process run (``jax.distributed``; e.g. one process per host, each with its
+    GPUs) before anything touches a device. No arguments: the cluster's environment (SLURM, ...)
+    names them. On CPU hosts the collectives go through gloo."""
+    import os
+
+    import jax
+    if os.environ.get("JAX_PLATFORMS", "").startswith("cpu"):
+        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    jax.distributed.initialize(coordinator_address=coordinator, num_processes=num_processes,
+                               process_id=process_id)
+    # The first collective sets up the processes' communicator; do it now, while they are in
+    # step (later ones, e.g. orbax's, may come after loading data at different speeds).
+    from jax.experimental import multihost_utils
+    multihost_utils.sync_global_devices("mango_jax: processes joined")
+
+
 class Interrupt:
     """SIGINT sets a flag the loop checks, so Ctrl-C ends with a checkpoint, not a traceback."""
 
@@ -130,9 +147,9 @@ class MetricsWindow:
 
     FILE = "metrics_window.json"
 
-    def __init__(self, workdir: Path, start: int, log_every: int):
+    def __init__(self, workdir: Path, start: int, log_every: int, write: bool = True):
         import jax.numpy as jnp
-        self.path = Path(workdir) / self.FILE
+        self.path, self.write = Path(workdir) / self.FILE, write   # write: this process keeps the file
         saved = self._read().get(str(start)) if start else None
         if saved is None:
             self.acc, self.n, self.partial = None, 0, start % log_every != 0
@@ -167,7 +184,8 @@ class MetricsWindow:
         rec = {s: v for s, v in self._read().items() if s.isdigit() and int(s) in keep}
         sums = {} if self.acc is None else {k: float(v) for k, v in jax.device_get(self.acc).items()}
         rec[str(step)] = {"n": self.n, "partial": self.partial, "sum": sums}
-        atomic_write(self.path, json.dumps(rec) + "\n")
+        if self.write:
+            atomic_write(self.path, json.dumps(rec) + "\n")
 
 
 def save_or_stop(mngr, state, done: int, total: int, every: int, t_start: float, time_limit_s: float,
