@@ -87,8 +87,8 @@ ablations: $(STAMP)
 	  --record experiments/results/records/table2.json --figure experiments/results/ablations_curves.png
 	$(BIN)/python -m mango_jax results --results experiments/RESULTS.md --records experiments/results/records
 
-# Primitives at G = 64 / 128 / 512 for the G variants (heavy: a GPU does it in one call,
-# experiments/device/ablation_gaussians.sh); the committed preset, so only G differs from G = 256.
+# Primitives at G = 64 / 128 / 512 for the G variants (committed; about 21 min on a 2-core CPU,
+# one GPU call: experiments/device/ablation_gaussians.sh); the committed preset, so only G differs.
 ablation-gaussians: $(STAMP)
 	$(BIN)/python -m mango_jax gaussians budgets --all --budgets 64,128,512 --preset cpu --out mango_jax/data/gaussians
 
