@@ -191,3 +191,16 @@ def test_robust_rounds_label_count_and_keep_robust_grasps_first(tmp_path):
     assert q_digest(new["q"]) != q_digest(old["q"])
     with pytest.raises(BadFileError, match="other grasps"):
         merge_robust(judged, out, [hand])
+    # the judge of the re-kept pair reuses the rows of the grasps it judged before
+    from mango_jax.dataset.robust import judge_robust
+    fresh = int(np.sum([(int(s), int(k)) not in pos for s, k in zip(new["seed"], new["key_index"])]))
+    (done,) = judge_robust(out, judged, [hand], [obj], progress=False)
+    assert (done["judged"], done["reused"]) == (fresh, 150 - fresh) and 0 < fresh <= 7
+    merge_robust(judged, out, [hand])
+    j, merged = np.load(judged / hand / f"{obj}.npz"), np.load(out / hand / f"{obj}.npz")
+    np.testing.assert_array_equal(merged["robust"], new["robust"])   # the judge agrees with the rounds
+    back = [pos.get((int(s), int(k))) for s, k in zip(new["seed"], new["key_index"])]
+    was = np.load(JUDGED / hand / f"{obj}.npz")
+    for i, b in enumerate(back):
+        if b is not None:                                       # reused rows are the old file's
+            assert j["nominal_displacement"][i] == was["nominal_displacement"][b]

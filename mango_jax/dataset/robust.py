@@ -61,36 +61,85 @@ def grasp_pairs(grasps_dir: Path, hands, objects=None):
                 yield h, o, files[o]
 
 
+PER_GRASP = ("nominal_success", "nominal_displacement", "nominal_diverged", "penetration", "robust")
+PER_VARIANT = ("success", "displacement", "diverged", "evaluated")       # [V, n]
+
+
+def _reusable(out: Path, sig: str, z: dict, idx: np.ndarray, names: list[str]):
+    """Rows of an earlier judge file of this pair with the same labels but other grasps (a re-kept
+    pair) that judged grasps it still holds, matched by seed and key index: (positions in idx,
+    rows of the old file, the old file, its variant rows in ``names`` order) or None."""
+    if not out.is_file() or "seed" not in z or "key_index" not in z:
+        return None
+    j = dict(np.load(out))
+    if not same_labels(str(j["setting"]), sig) or "seed" not in j:
+        return None
+    # files judged without the cascade ran every variant on every grasp (no "evaluated" then)
+    j.setdefault("evaluated", np.ones(j["success"].shape, bool))
+    old = {(int(s), int(k)): i for i, (s, k) in enumerate(zip(j["seed"], j["key_index"]))}
+    hits = [(p, old[(int(z["seed"][i]), int(z["key_index"][i]))]) for p, i in enumerate(idx)
+            if (int(z["seed"][i]), int(z["key_index"][i])) in old]
+    if not hits:
+        return None
+    order = [list(map(str, j["variants"])).index(v) for v in names]
+    return np.array([h[0] for h in hits]), np.array([h[1] for h in hits]), j, order
+
+
 def judge_pair(hand: str, obj: str, grasps_file: Path, out: Path, variants, sig: str,
                per_pair: int = 0, cascade: bool = False, nthread: int | None = None) -> dict | None:
     """Judge one pair's stored grasps (MuJoCo C) into ``out`` (atomically), unless ``out`` holds
-    labels of the same setting already (then None). Returns the pair's summary.
+    labels of the same setting for these very grasps already (then None). Returns the pair's
+    summary. A pair re-kept since (``DataConfig.keep="robust"``) reuses the rows of grasps it
+    still holds (same seed and key index) and judges only the others.
 
-    The file: the grasp indices, stored success, the nominal and per-variant success /
-    displacement / diverged [V, n], penetration, robust [n], ``evaluated`` [V, n] (which grasps
-    each variant ran) and the wall seconds of the nominal test and of each variant."""
+    The file: the grasp indices (and seeds, key indices), stored success, the nominal and
+    per-variant success / displacement / diverged [V, n], penetration, robust [n], ``evaluated``
+    [V, n] (which grasps each variant ran) and the wall seconds of the nominal test and of each
+    variant (reused rows count their share of the earlier file's)."""
     from mango_jax import sim
     z = load_npz(grasps_file, ("q",), what="grasp file")
     q = z["q"].astype(np.float32)
     if out.is_file():
-        with np.load(out) as j:     # the same labels of these very grasps (a re-kept pair: judge again)
+        with np.load(out) as j:
             if same_labels(str(j["setting"]), sig) and str(j.get("q_digest", "")) == q_digest(q):
                 return None
     stored = z["success"].astype(bool) if "success" in z else np.ones(len(q), bool)
     idx = np.arange(len(q)) if per_pair <= 0 else np.arange(min(per_pair, len(q)))
-    r = sim.evaluate_robust(hand, obj, q[idx], backend="c", variants=variants, nthread=nthread,
-                            prune="cascade" if cascade else False)
+    names, n = [v.name for v in variants], len(idx)
+    reuse = _reusable(out, sig, z, idx, names)
+    pos = reuse[0] if reuse else np.zeros(0, int)
+    new = np.setdiff1d(np.arange(n), pos)
+    parts, seconds = [], np.zeros(len(variants) + 1)
+    if len(new):
+        r = sim.evaluate_robust(hand, obj, q[idx[new]], backend="c", variants=variants,
+                                nthread=nthread, prune="cascade" if cascade else False)
+        parts.append((new, dict(
+            nominal_success=r.nominal.success, nominal_displacement=r.nominal.displacement,
+            nominal_diverged=r.nominal.diverged, penetration=r.nominal.penetration, robust=r.robust,
+            success=r.success, displacement=np.stack([x.displacement for x in r.results]),
+            diverged=np.stack([x.diverged for x in r.results]), evaluated=r.evaluated)))
+        seconds += np.array(r.seconds)
+    if reuse:
+        _, rows, j, order = reuse
+        parts.append((pos, {k: (j[k][order] if k in PER_VARIANT else j[k])[..., rows]
+                            for k in PER_GRASP + PER_VARIANT}))
+        seconds += np.asarray(j["seconds"]) * len(rows) / len(j["index"])
+    cols = {}
+    for k in PER_GRASP + PER_VARIANT:
+        ref = parts[0][1][k]
+        a = np.zeros(ref.shape[:-1] + (n,), ref.dtype)
+        for at, d in parts:
+            a[..., at] = d[k]
+        cols[k] = a
+    keys = {k: np.asarray(z[k])[idx] for k in ("seed", "key_index") if k in z}
     with atomic_path(out) as tmp:
         np.savez_compressed(
             tmp, setting=np.array(sig), hand=np.array(hand), object=np.array(obj), index=idx,
-            q_digest=np.array(q_digest(q)),
-            stored_success=stored[idx], variants=np.array(r.variants),
-            nominal_success=r.nominal.success, nominal_displacement=r.nominal.displacement,
-            nominal_diverged=r.nominal.diverged, penetration=r.nominal.penetration,
-            success=r.success, displacement=np.stack([x.displacement for x in r.results]),
-            diverged=np.stack([x.diverged for x in r.results]), robust=r.robust, evaluated=r.evaluated,
-            seconds=np.array(r.seconds))
-    return dict(hand=hand, object=obj, **r.summary(), seconds=[round(s, 1) for s in r.seconds])
+            q_digest=np.array(q_digest(q)), stored_success=stored[idx], variants=np.array(names),
+            seconds=seconds, **keys, **cols)
+    return dict(hand=hand, object=obj, n=n, nominal=int(cols["nominal_success"].sum()),
+                robust=int(cols["robust"].sum()), judged=int(len(new)), reused=int(len(pos)),
+                seconds=[round(float(x), 1) for x in seconds])
 
 
 def judge_robust(grasps_dir: Path, judged_dir: Path, hands, objects=None, variants=JUDGE_ORDER,
