@@ -13,7 +13,7 @@ N=$(nvidia-smi -L | wc -l); STEPS=${STEPS:-3000}; L=/tmp/logs; mkdir -p $L
 trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
 t0=$(date +%s)
 run() {   # name, visible GPUs, batch
-  local ep; ep=$(python3 -c "print($STEPS * $3 / 9209)")
+  local ep; ep=$(python3 -c "print($STEPS * $3 / 9480)")   # ~ training grasps of the robust set: ~STEPS steps
   CUDA_VISIBLE_DEVICES=$2 timeout ${TL:-170} python3 -m mango_jax train --workdir /tmp/runs/$1 --no-progress \
     --config.batch_size=$3 --config.epochs=$ep --config.eval_every=$STEPS --config.ckpt_every=100000 \
     --config.log_every=200 > $L/$1.log 2>&1
