@@ -92,8 +92,10 @@ ablations: $(STAMP)
 ablation-gaussians: $(STAMP)
 	$(BIN)/python -m mango_jax gaussians budgets --all --budgets 64,128,512 --preset cpu --out mango_jax/data/gaussians
 
+# Training set v2: pairs are done at 80 robust grasps within 10 mm (DataConfig.keep=robust);
+# round labels in $(CANDIDATES)_robust. Synthesis of new rounds wants a GPU.
 data: $(STAMP)
-	$(BIN)/python -m mango_jax data data --grasps $(GRASPS) --candidates $(CANDIDATES)
+	$(BIN)/python -m mango_jax data data --grasps $(GRASPS) --candidates $(CANDIDATES) --config.keep=robust
 	$(BIN)/python -m mango_jax data report $(REPORT)
 	$(BIN)/python -m mango_jax data priors --grasps $(GRASPS) --priors hands_mjcf --figures experiments/results
 
