@@ -11,16 +11,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from test_kill_resume import FIELD
 
 ROOT = Path(__file__).resolve().parent.parent
 # the tiny field model of test_kill_resume, 6 steps of batch 2 (one row per step)
-ARGS = ["train", "--config.net.d=16", "--config.net.heads=2", "--config.net.knn=4",
-        "--config.net.local_blocks=1", "--config.net.global_blocks=1", "--config.net.cross_blocks=1",
-        "--config.net.dz=8", "--config.net.pair_hidden=16,8", "--config.batch_size=2",
-        "--config.lr=1e-3", "--config.warmup_steps=0", "--config.epochs=0.042",   # 6 steps
-        "--config.train_hands=barrett", "--config.data.grasps=nominal",   # 284 train grasps
-        "--config.train_objects=contactdb+alarm_clock,contactdb+hammer", "--config.log_every=1",
-        "--config.eval_every=6", "--config.val_max=2", "--config.ckpt_every=3", "--no-progress"]
+ARGS = [a for a in FIELD if not a.startswith(("--config.epochs", "--config.log_every", "--config.eval_every"))] \
+    + ["--config.epochs=0.042", "--config.log_every=1", "--config.eval_every=6"]   # 6 steps, 284 grasps
 
 
 def _env(devices: int) -> dict:
