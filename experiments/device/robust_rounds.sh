@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # Run: run(command="TL=540 HANDS=shadowhand bash experiments/device/robust_rounds.sh", carry=[".whl_slim", ".devassets"])
+# (carry limit: move experiments/results/graspdata_baseline, mango_jax/data/field_model.msgpack and
+# robot_encoder_nokin.msgpack out of the checkout for the call; it reads the candidates)
 # Training set v2, the pairs short of 80 robust grasps within 10 mm (issue 18 item 3): `data data
 # --config.keep=robust` on the committed set, synthesis on the GPU, the nominal and robust judges
 # (MuJoCo C) on the host's cores, until TL s; then the robust judge of the re-kept pairs
