@@ -153,54 +153,60 @@ def test_configs_saved_before_v2_read_as_trained_on_every_grasp(tmp_path):
 
 
 def test_robust_rounds_label_count_and_keep_robust_grasps_first(tmp_path):
-    """DataConfig.keep='robust' on a copy of one allegro pair (one judged round of 256: 157
-    successes, the pair file keeps 150 of them with robust labels, 60 within 10 mm): the round's
-    labels come from the pair file where it has them, the other successes are judged now; the
-    pair is kept again with its counted grasps first, and the judge's old file no longer fits."""
+    """DataConfig.keep='robust' on one allegro pair (one judged round of 256, 157 successes) as it
+    was kept under the nominal rule (150 lowest-energy successes, their committed robust labels):
+    the round's labels come from the pair file where it has them and the 7 others are judged now
+    (the same labels as the committed round labels); the pair is re-kept with its counted grasps
+    first, exactly as committed; a judge file of other grasps is refused, and the judge reuses the
+    rows it still has."""
     import json
-    from mango_jax.dataset.grasps import DataConfig, make_data
-    from mango_jax.dataset.robust import q_digest
+    from mango_jax import hands
+    from mango_jax.dataset.grasps import DataConfig, finalize_pair, make_data
+    from mango_jax.dataset.robust import judge_robust, round_setting
     hand, obj = "allegro", "contactdb+hammer"
     cand, out, judged = tmp_path / "cand", tmp_path / "grasps", tmp_path / "judged"
-    for d, src in ((cand, CANDIDATES / hand / f"{obj}.r0.npz"), (out, GRASPS_DIR / hand / f"{obj}.npz"),
-                   (judged, JUDGED / hand / f"{obj}.npz")):
+    for d in (cand, out, judged):
         (d / hand).mkdir(parents=True)
-        shutil.copy(src, d / hand)
+    shutil.copy(CANDIDATES / hand / f"{obj}.r0.npz", cand / hand)
+    committed_labels = np.load(RESULTS / "graspdata_candidates_robust" / hand / f"{obj}.r0.npz")["robust"]
+    finalize_pair(hands.load_hand(hand), obj, DataConfig(), cand, out)        # the nominal rule
+    nominal = dict(np.load(out / hand / f"{obj}.npz"))
+    np.savez(out / hand / f"{obj}.npz", **nominal, robust=committed_labels[nominal["key_index"]],
+             robust_setting=np.asarray(round_setting()))
     cfg = DataConfig(keep="robust", max_rounds=1)
     make_data([hand], [obj], cfg, out, backend="c", cand=cand, phase="judge", nthread=2)
-    z, old = np.load(cand / hand / f"{obj}.r0.npz"), np.load(GRASPS_DIR / hand / f"{obj}.npz")
+    z = np.load(cand / hand / f"{obj}.r0.npz")
     lab = np.load(tmp_path / "cand_robust" / hand / f"{obj}.r0.npz")
     ok, src = z["success"], lab["source"]
-    assert ok.sum() == 157 and len(old["q"]) == 150
+    assert ok.sum() == 157 and len(nominal["q"]) == 150
     np.testing.assert_array_equal(src > 0, ok)                  # every success labelled, only they
     assert (src == 2).sum() == 7 and not lab["robust"][~ok].any()
-    pos = {(int(s), int(k)): i for i, (s, k) in enumerate(zip(old["seed"], old["key_index"]))}
-    for i in np.nonzero(src == 1)[0]:                           # copied labels are the pair's
-        assert lab["robust"][i] == old["robust"][pos[(int(z["seed"][i]), int(z["key_index"][i]))]]
+    np.testing.assert_array_equal(lab["robust"], committed_labels)   # copied and judged alike
     new = np.load(out / hand / f"{obj}.npz")
+    committed = np.load(GRASPS_DIR / hand / f"{obj}.npz")
+    np.testing.assert_array_equal(new["q"], committed["q"])     # re-kept as the committed pair
+    np.testing.assert_array_equal(new["robust"], committed["robust"])
     st = json.loads(str(new["stats"]))
     counted = lab["robust"] & ok & (z["penetration"] <= cfg.max_penetration)
     c_new = new["robust"] & (new["penetration"] <= cfg.max_penetration)
     k = int(c_new.sum())
-    assert st["n_counted"] == counted.sum() and st["n_kept_counted"] == k >= 60
+    assert st["n_counted"] == counted.sum() and st["n_kept_counted"] == k
     assert c_new[:k].all() and not c_new[k:].any()              # counted grasps first
-    assert new["success"].all() and len(new["q"]) == 150
     mtime = (tmp_path / "cand_robust" / hand / f"{obj}.r0.npz").stat().st_mtime_ns
     make_data([hand], [obj], cfg, out, backend="c", cand=cand, phase="judge", nthread=2)
     assert (tmp_path / "cand_robust" / hand / f"{obj}.r0.npz").stat().st_mtime_ns == mtime  # reused
-    assert q_digest(new["q"]) != q_digest(old["q"])
+    # a judge file of other grasps (3 rows unknown, another digest) is refused; the judge reuses
+    # the rows of the grasps it still has and judges the 3 others, as the committed file has them
+    was = dict(np.load(JUDGED / hand / f"{obj}.npz"))
+    poisoned = dict(was, q_digest=np.asarray("0" * 16), key_index=was["key_index"].copy())
+    poisoned["key_index"][:3] = -1
+    np.savez(judged / hand / f"{obj}.npz", **poisoned)
     with pytest.raises(BadFileError, match="other grasps"):
         merge_robust(judged, out, [hand])
-    # the judge of the re-kept pair reuses the rows of the grasps it judged before
-    from mango_jax.dataset.robust import judge_robust
-    fresh = int(np.sum([(int(s), int(k)) not in pos for s, k in zip(new["seed"], new["key_index"])]))
     (done,) = judge_robust(out, judged, [hand], [obj], progress=False)
-    assert (done["judged"], done["reused"]) == (fresh, 150 - fresh) and 0 < fresh <= 7
+    assert (done["judged"], done["reused"]) == (3, 147)
+    j = np.load(judged / hand / f"{obj}.npz")
+    for key in ("robust", "nominal_success", "nominal_displacement", "success"):
+        np.testing.assert_array_equal(j[key], was[key], err_msg=key)
     merge_robust(judged, out, [hand])
-    j, merged = np.load(judged / hand / f"{obj}.npz"), np.load(out / hand / f"{obj}.npz")
-    np.testing.assert_array_equal(merged["robust"], new["robust"])   # the judge agrees with the rounds
-    back = [pos.get((int(s), int(k))) for s, k in zip(new["seed"], new["key_index"])]
-    was = np.load(JUDGED / hand / f"{obj}.npz")
-    for i, b in enumerate(back):
-        if b is not None:                                       # reused rows are the old file's
-            assert j["nominal_displacement"][i] == was["nominal_displacement"][b]
+    np.testing.assert_array_equal(np.load(out / hand / f"{obj}.npz")["robust"], committed["robust"])

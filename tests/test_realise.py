@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mango_jax import fields
+from mango_jax import dataset, fields
 from mango_jax.hands import handmodel
 from mango_jax.dataset import field_data as fd
 from mango_jax.optim import realise as R
@@ -30,6 +30,14 @@ def data(hm):
     # the nominal set: the loss checks below were built on its first validation grasp
     hg = fd.load_hand_grasps(hm, list(OBJECTS), fd.FieldDataConfig(grasps="nominal"))
     return prims, hg
+
+
+def _row_of(hg, obj: str, key: int) -> int:
+    """The row of hg holding the committed grasp of ``obj`` with this key index in round 0."""
+    with np.load(dataset.GRASPS_DIR / HAND / f"{obj}.npz") as z:
+        r0 = z["seed"] == dataset.stable_seed(0, HAND, obj, 0)
+        q = z["q"][np.flatnonzero(r0 & (z["key_index"] == key))[0]]
+    return int(np.flatnonzero(np.all(np.asarray(hg.q) == q, axis=1))[0])
 
 
 def _one(prims, o):
@@ -52,7 +60,9 @@ def _top_k(x, k):
 
 def test_losses_match_numpy(hm, data):
     prims, hg = data
-    row = int(hg.val[0])
+    # the grasp these checks were built on (the set's first validation grasp before pairs were
+    # re-kept robust first): alarm_clock, round 0, key index 220
+    row = _row_of(hg, "contactdb+alarm_clock", 220)
     ps = _one(prims, int(hg.obj[row]))
     p_star = hg.p_star[row].astype(np.float64)
     q0 = jax.jit(handmodel.initial_q)(jax.random.key(0), hm, ps)

@@ -18,17 +18,21 @@ HAND = "barrett"
 GRASPS = dataset.GRASPS_DIR
 OBJ_SHAPES = "ycb+mustard_bottle"     # 8 hulls nominally, 16 in the fine decomposition
 ROBUST_OBJ = "contactdb+alarm_clock"
-# Committed barrett grasps of alarm_clock, all nominal successes. C path (2-core CPU), object
+# Committed barrett grasps of alarm_clock, all nominal successes, by their key index in the
+# round they came from (round 0; pair files may be re-kept in another order). C path (2-core CPU), object
 # displacement in mm, nominal / hand_hulls / object_16hulls / kp_x0.5 / kp_x2 / step_2ms /
-# impratio_1: grasp 2: 2.2 / 2.7 / 2.5 / 1.9 / 2.5 / 1.8 / 4.3 (robust); grasp 7: 1.8 / 3.0 /
-# 1.3 / 3.4 / 7.3 / 1.8 / 9.7 (robust); grasp 13: 9.0 / 9.8 / 11.0 / 33.8 / 13.3 / 28.2 / 31.5
-# (fails three variants); grasp 4: 18.0 / 11.7 / 17.8 / 8.7 / 10.3 / 7.4 / 30.7 (fails impratio_1).
-ROBUST_IDX = [2, 7, 13, 4]
+# impratio_1: key 139: 2.2 / 2.7 / 2.5 / 1.9 / 2.5 / 1.8 / 4.3 (robust); key 240: 1.8 / 3.0 /
+# 1.3 / 3.4 / 7.3 / 1.8 / 9.7 (robust); key 149: 9.0 / 9.8 / 11.0 / 33.8 / 13.3 / 28.2 / 31.5
+# (fails three variants); key 235: 18.0 / 11.7 / 17.8 / 8.7 / 10.3 / 7.4 / 30.7 (fails impratio_1).
+ROBUST_KEYS = [139, 240, 149, 235]
 
 
-def _q(hand, obj, idx):
+def _q(hand, obj, keys):
+    """The committed grasps of round 0 with these key indices, in this order."""
     with np.load(GRASPS / hand / f"{obj}.npz") as z:
-        return z["q"][idx].astype(np.float32)
+        r0 = z["seed"] == dataset.stable_seed(0, hand, obj, 0)
+        rows = [int(np.flatnonzero(r0 & (z["key_index"] == k))[0]) for k in keys]
+        return z["q"][rows].astype(np.float32)
 
 
 def _model_diff(a: mujoco.MjModel, b: mujoco.MjModel) -> set:
@@ -147,7 +151,7 @@ def test_link_hulls_sit_on_the_link_meshes():
 
 @pytest.fixture(scope="module")
 def robust_c():
-    q = _q(HAND, ROBUST_OBJ, ROBUST_IDX)
+    q = _q(HAND, ROBUST_OBJ, ROBUST_KEYS)
     far = q[:1].copy()
     far[:, 0] += 0.5                   # hand 0.5 m away: fails nominally
     qb = np.concatenate([q, far])
@@ -165,7 +169,7 @@ def test_robust_is_nominal_and_every_variant(robust_c):
         np.testing.assert_array_equal(res.directions, r.nominal.directions)   # one closing rule
     assert r.nominal.success[:-1].all()            # committed grasps: nominal successes
     np.testing.assert_array_equal(r.robust, [True, True, False, False, False])
-    assert r.success[:, 2].sum() == 3 and r.success[:, 3].sum() == 5   # grasp 13, grasp 4
+    assert r.success[:, 2].sum() == 3 and r.success[:, 3].sum() == 5   # keys 149, 235
     # the nominal result is sim.evaluate's
     np.testing.assert_array_equal(r.nominal.success,
                                   sim.evaluate(HAND, ROBUST_OBJ, q, backend="c", nthread=2).success)
@@ -246,7 +250,7 @@ def test_mjx_data_variant_agrees_with_c():
                            "set MANGO_SLOW_TESTS=1 (experiments/robust_mjx_check.py runs them too)")
 def test_mjx_every_variant_agrees_with_c_on_committed_grasps():
     """Labels MJX vs C per variant on robust committed grasps (clear margins on C)."""
-    q = _q(HAND, ROBUST_OBJ, [2, 7])
+    q = _q(HAND, ROBUST_OBJ, ROBUST_KEYS[:2])
     rm = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="mjx")
     rc = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2)
     np.testing.assert_array_equal(rm.success, rc.success)
