@@ -248,12 +248,17 @@ def make_data(hand_names: list[str] | None = None, object_names: list[str] | Non
         judge = Judge(hand, backend, cfg.prefilter_dist, nthread)
         n_ok = {o: 0 for o in pending}
 
+        labels = {}     # (object, round) -> robust [n]: a judged round's labels do not change
+
         def labels_of(o, judged):
             if cfg.keep != "robust":
                 return None
-            return [robust_lib.label_round(z, robust_lib.round_label_path(rdir, hn, o, r), hand, o,
-                                           pair_path(out, hn, o), nthread=nthread)
-                    for r, z in enumerate(judged)]
+            for r, z in enumerate(judged):
+                if (o, r) not in labels:
+                    labels[o, r] = robust_lib.label_round(
+                        z, robust_lib.round_label_path(rdir, hn, o, r), hand, o,
+                        pair_path(out, hn, o), nthread=nthread)
+            return [labels[o, r] for r in range(len(judged))]
 
         def n_counted(o):
             judged = _judged_rounds(cand, hn, o)

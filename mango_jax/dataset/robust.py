@@ -26,6 +26,12 @@ JUDGE_ORDER = ("impratio_1", "hand_hulls", "object_16hulls", "kp_x2", "kp_x0.5",
 PEN_BINS_MM = (0, 2, 4, 6, 10, 1000)
 
 
+def _variants(variants) -> tuple:
+    """Variants given as Variant objects or names of sim.ROBUST_VARIANTS, as Variant objects."""
+    from mango_jax.sim import variants as variants_lib
+    return tuple(variants_lib.by_name([v])[0] if isinstance(v, str) else v for v in variants)
+
+
 def judge_setting(variants, per_pair: int = 0, cascade: bool = False) -> str:
     """What a pair file is judged under: the nominal signature, the variants, the subset (first
     ``per_pair`` grasps, 0: all) and the cascade."""
@@ -65,13 +71,12 @@ PER_GRASP = ("nominal_success", "nominal_displacement", "nominal_diverged", "pen
 PER_VARIANT = ("success", "displacement", "diverged", "evaluated")       # [V, n]
 
 
-def _reusable(out: Path, sig: str, z: dict, idx: np.ndarray, names: list[str]):
-    """Rows of an earlier judge file of this pair with the same labels but other grasps (a re-kept
-    pair) that judged grasps it still holds, matched by seed and key index: (positions in idx,
-    rows of the old file, the old file, its variant rows in ``names`` order) or None."""
-    if not out.is_file() or "seed" not in z or "key_index" not in z:
+def _reusable(j: dict | None, sig: str, z: dict, idx: np.ndarray, names: list[str]):
+    """Rows of an earlier judge file ``j`` of this pair with the same labels but other grasps (a
+    re-kept pair) that judged grasps it still holds, matched by seed and key index: (positions in
+    idx, rows of the old file, the old file, its variant rows in ``names`` order) or None."""
+    if j is None or "seed" not in z or "key_index" not in z:
         return None
-    j = dict(np.load(out))
     if not same_labels(str(j["setting"]), sig) or "seed" not in j:
         return None
     # files judged without the cascade ran every variant on every grasp (no "evaluated" then)
@@ -99,14 +104,13 @@ def judge_pair(hand: str, obj: str, grasps_file: Path, out: Path, variants, sig:
     from mango_jax import sim
     z = load_npz(grasps_file, ("q",), what="grasp file")
     q = z["q"].astype(np.float32)
-    if out.is_file():
-        with np.load(out) as j:
-            if same_labels(str(j["setting"]), sig) and str(j.get("q_digest", "")) == q_digest(q):
-                return None
+    prev = dict(np.load(out)) if out.is_file() else None
+    if prev and same_labels(str(prev["setting"]), sig) and str(prev.get("q_digest", "")) == q_digest(q):
+        return None
     stored = z["success"].astype(bool) if "success" in z else np.ones(len(q), bool)
     idx = np.arange(len(q)) if per_pair <= 0 else np.arange(min(per_pair, len(q)))
     names, n = [v.name for v in variants], len(idx)
-    reuse = _reusable(out, sig, z, idx, names)
+    reuse = _reusable(prev, sig, z, idx, names)
     pos = reuse[0] if reuse else np.zeros(0, int)
     new = np.setdiff1d(np.arange(n), pos)
     parts, seconds = [], np.zeros(len(variants) + 1)
@@ -149,8 +153,7 @@ def judge_robust(grasps_dir: Path, judged_dir: Path, hands, objects=None, varian
     ``judged_dir/<hand>/<object>.npz`` is missing or has other labels. Resumable: a killed run
     loses at most the pair it was on. Returns the summaries of the pairs judged now."""
     from tqdm import tqdm
-    from mango_jax.sim import variants as variants_lib
-    variants = tuple(variants_lib.by_name([v])[0] if isinstance(v, str) else v for v in variants)
+    variants = _variants(variants)
     if not variants:
         raise ValueError("no variants to judge under; name at least one (sim.ROBUST_VARIANTS)")
     sig = judge_setting(variants, per_pair, cascade)
@@ -173,8 +176,7 @@ def round_label_path(robust_dir: Path, hand: str, obj: str, rnd: int) -> Path:
 
 def round_setting(variants=JUDGE_ORDER) -> str:
     """The setting :func:`label_round` judges under (also the pair files' ``robust_setting``)."""
-    from mango_jax.sim import variants as variants_lib
-    variants = tuple(variants_lib.by_name([v])[0] if isinstance(v, str) else v for v in variants)
+    variants = _variants(variants)
     return judge_setting(variants, 0, cascade=True)
 
 
@@ -186,8 +188,7 @@ def label_round(z: dict, out: Path, hand, obj: str, pair_file: Path | None = Non
     seed and key index) takes that label; the others are judged now (MuJoCo C, cascade). Lets
     the data stage count and keep robust grasps per round (``DataConfig.keep = "robust"``)."""
     from mango_jax import sim
-    from mango_jax.sim import variants as variants_lib
-    variants = tuple(variants_lib.by_name([v])[0] if isinstance(v, str) else v for v in variants)
+    variants = _variants(variants)
     sig, digest = round_setting(variants), q_digest(z["q"])
     out = Path(out)
     if out.is_file():
