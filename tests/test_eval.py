@@ -111,3 +111,17 @@ def test_table1_robust_is_added_to_files_judged_without_it(release, tmp_path):
     after = dict(np.load(path))
     np.testing.assert_array_equal(after["q"], before["q"])           # the grasps are not redrawn
     assert after["robust_c"].shape == (2,) and not (after["robust_c"] & ~after["success_c"]).any()
+
+
+def test_mjx_judging_groups_files_of_one_hand_up_to_the_batch():
+    """MJX judges several objects' files in one batch: runs of one hand, each at most ``batch``
+    grasps unless a single file is larger; every file exactly once, in order."""
+    def item(hand, n):
+        return (hand, "cmap.test", f"o{n}", 0, ["mjx"], {"q": np.zeros((n, 3))})
+    items = [item("barrett", 100), item("barrett", 100), item("barrett", 300), item("allegro", 50),
+             item("allegro", 500), item("allegro", 20)]
+    groups = table1._mjx_groups(items, 250)
+    assert [[len(i[-1]["q"]) for i in g] for g in groups] == [[100, 100], [300], [50], [500], [20]]
+    assert all(len({i[0] for i in g}) == 1 for g in groups)
+    assert [i for g in groups for i in g] == items
+    assert table1._mjx_groups([], 250) == []

@@ -10,9 +10,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mango_jax import dataset, fields
+from mango_jax import fields
 from mango_jax.hands import handmodel
 from mango_jax.dataset import field_data as fd
+
+from tests.committed import round_q
 from mango_jax.optim import realise as R
 
 HAND = "barrett"          # the smallest committed hand: fastest FK on a CPU
@@ -34,9 +36,7 @@ def data(hm):
 
 def _row_of(hg, obj: str, key: int) -> int:
     """The row of hg holding the committed grasp of ``obj`` with this key index in round 0."""
-    with np.load(dataset.GRASPS_DIR / HAND / f"{obj}.npz") as z:
-        r0 = z["seed"] == dataset.stable_seed(0, HAND, obj, 0)
-        q = z["q"][np.flatnonzero(r0 & (z["key_index"] == key))[0]]
+    q = round_q(HAND, obj, [key])[0]
     return int(np.flatnonzero(np.all(np.asarray(hg.q) == q, axis=1))[0])
 
 

@@ -11,11 +11,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mango_jax import dataset, hands, objects, sim
+from mango_jax import hands, objects, sim
 from mango_jax.sim import hand_hulls, mjx_batch, variants
 
+from tests.committed import round_q
+
 HAND = "barrett"
-GRASPS = dataset.GRASPS_DIR
 OBJ_SHAPES = "ycb+mustard_bottle"     # 8 hulls nominally, 16 in the fine decomposition
 ROBUST_OBJ = "contactdb+alarm_clock"
 # Committed barrett grasps of alarm_clock, all nominal successes, by their key index in the
@@ -25,14 +26,6 @@ ROBUST_OBJ = "contactdb+alarm_clock"
 # 1.3 / 3.4 / 7.3 / 1.8 / 9.7 (robust); key 149: 9.0 / 9.8 / 11.0 / 33.8 / 13.3 / 28.2 / 31.5
 # (fails three variants); key 235: 18.0 / 11.7 / 17.8 / 8.7 / 10.3 / 7.4 / 30.7 (fails impratio_1).
 ROBUST_KEYS = [139, 240, 149, 235]
-
-
-def _q(hand, obj, keys):
-    """The committed grasps of round 0 with these key indices, in this order."""
-    with np.load(GRASPS / hand / f"{obj}.npz") as z:
-        r0 = z["seed"] == dataset.stable_seed(0, hand, obj, 0)
-        rows = [int(np.flatnonzero(r0 & (z["key_index"] == k))[0]) for k in keys]
-        return z["q"][rows].astype(np.float32)
 
 
 def _model_diff(a: mujoco.MjModel, b: mujoco.MjModel) -> set:
@@ -151,7 +144,7 @@ def test_link_hulls_sit_on_the_link_meshes():
 
 @pytest.fixture(scope="module")
 def robust_c():
-    q = _q(HAND, ROBUST_OBJ, ROBUST_KEYS)
+    q = round_q(HAND, ROBUST_OBJ, ROBUST_KEYS)
     far = q[:1].copy()
     far[:, 0] += 0.5                   # hand 0.5 m away: fails nominally
     qb = np.concatenate([q, far])
@@ -250,7 +243,7 @@ def test_mjx_data_variant_agrees_with_c():
                            "set MANGO_SLOW_TESTS=1 (experiments/robust_mjx_check.py runs them too)")
 def test_mjx_every_variant_agrees_with_c_on_committed_grasps():
     """Labels MJX vs C per variant on robust committed grasps (clear margins on C)."""
-    q = _q(HAND, ROBUST_OBJ, ROBUST_KEYS[:2])
+    q = round_q(HAND, ROBUST_OBJ, ROBUST_KEYS[:2])
     rm = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="mjx")
     rc = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2)
     np.testing.assert_array_equal(rm.success, rc.success)

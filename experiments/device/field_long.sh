@@ -9,6 +9,10 @@
 # and that checkpoint (field_ckpt.tgz.*). On a fresh machine, put those parts (cat them) unpacked
 # under .field_ckpt/ and carry it (with the v2 encoder committed): the run resumes from it. Once
 # training has ended and >= 150 s are left, the synthesis speed of the new release is measured.
+# SIDE="command" (carry .devassets too): a job that shares the machine with the training (e.g. the
+# MJX-C pool agreement), started detached once in /tmp/side, its working directory, returned as
+# side.tgz by every call; it resumes on a fresh machine from the files that came back, if its
+# command reads them (write them under /tmp/side).
 set -uo pipefail
 t0=$(date +%s); END=${END:-580}
 if [ ! -d /tmp/site/mujoco ]; then
@@ -19,6 +23,11 @@ WD=/tmp/runs/field; ENC=/tmp/enc_v2; L=/tmp/logs; mkdir -p $L /tmp/runs
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a $OUT/device.txt
 git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
 trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
+# PRE="command": run first, once per machine, within END (e.g. a short benchmark).
+if [ -n "${PRE:-}" ] && [ ! -f /tmp/pre_done ]; then
+  timeout 150 bash -c "$PRE" > $L/pre.log 2>&1; echo "pre rc $? at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+  grep -v Warn $L/pre.log | tail -4; touch /tmp/pre_done
+fi
 running() { pgrep -f "mango_jax train --workdir $WD" > /dev/null; }
 left() { echo $(( END - ($(date +%s) - t0) )); }
 
@@ -31,6 +40,15 @@ if [ "${ENCODER:-0}" = 1 ] && [ ! -f $ENC/robot_encoder.msgpack ]; then
 fi
 [ -f $ENC/robot_encoder.msgpack ] && cp $ENC/*.msgpack mango_jax/data/
 sha256sum mango_jax/data/robot_encoder.msgpack | tee -a $OUT/device.txt
+
+# Side job: started once per machine, detached (it outlives the call while the machine is held).
+if [ -n "${SIDE:-}" ] && ! pgrep -f "side_job" > /dev/null && [ ! -f /tmp/side/done ]; then
+  source experiments/device/assets_unpack.sh
+  mkdir -p /tmp/side; echo "side: starting at $(( $(date +%s) - t0 )) s: $SIDE" | tee -a $OUT/device.txt
+  XLA_PYTHON_CLIENT_MEM_FRACTION=0.3 MANGO_ASSETS=$MANGO_ASSETS MANGO_CACHE=$MANGO_CACHE setsid nohup \
+    bash -c "exec -a side_job bash -c '$SIDE && touch /tmp/side/done'" > /tmp/side/side.log 2>&1 < /dev/null &
+fi
+trap 'tar czf $OUT/logs.tgz -C /tmp logs; [ -d /tmp/side ] && tar czf $OUT/side.tgz -C /tmp side' EXIT
 
 # 2. The field model: start (or resume from a carried checkpoint) unless it runs or has ended.
 if [ -d .field_ckpt ] && [ ! -d $WD/checkpoints ]; then mkdir -p $WD && cp -r .field_ckpt/. $WD/; fi

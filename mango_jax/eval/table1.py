@@ -47,6 +47,7 @@ class EvalConfig:
     nthread: int = 0                     # MuJoCo C threads (0 = all cores)
     release: str = ""                    # field-model release ("" = the package's)
     robust: bool = False                 # also robust success (nominal and every sim.ROBUST_VARIANTS)
+    mjx_batch: int = 4096                # grasps per MJX judging batch (several objects of a hand)
     realise: RealiseConfig = RealiseConfig()
 
 
@@ -112,35 +113,77 @@ def _judge(cfg: EvalConfig, scene, q: np.ndarray, b: str) -> dict:
         arrays[f"robust_{b}"] = rr.robust
     else:
         r = sim.evaluate(scene, None, q, backend=b, nthread=cfg.nthread or None)
-    arrays[f"success_{b}"] = r.success
-    arrays[f"penetration_{b}"] = r.penetration.astype(np.float32)
-    arrays[f"sim_seconds_{b}"] = np.float64(time.perf_counter() - t)
+    arrays.update(_judge_arrays(r, b, time.perf_counter() - t))
     return arrays
+
+
+def _judge_arrays(r, b: str, seconds: float) -> dict:
+    return {f"success_{b}": r.success, f"penetration_{b}": r.penetration.astype(np.float32),
+            f"sim_seconds_{b}": np.float64(seconds)}
+
+
+def _write(path: Path, arrays: dict) -> None:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write(path, buf.getvalue())
+
+
+def _mjx_groups(items: list, batch: int) -> list[list]:
+    """Consecutive runs of items (hand, ..., arrays) of one hand holding about ``batch`` grasps."""
+    groups, cur, n = [], [], 0
+    for it in items:
+        if cur and (it[0] != cur[0][0] or n + len(it[-1]["q"]) > batch):
+            groups.append(cur)
+            cur, n = [], 0
+        cur.append(it)
+        n += len(it[-1]["q"])
+    return groups + ([cur] if cur else [])
 
 
 def add_judges(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True,
                deadline: float | None = None) -> int:
-    """Judge result files by the backends of ``cfg`` they lack (a judge added later, e.g. MJX
-    after a C-only pass: the same grasps, no new synthesis); returns how many files changed."""
+    """Judge result files by the backends of ``cfg`` they lack (files fresh from synthesis, or a
+    judge added later, e.g. MJX after a C-only pass: the same grasps); returns how many files
+    changed. MJX (nominal test) judges several objects' files of one hand in one batch of about
+    ``cfg.mjx_batch`` grasps (``sim.evaluate_many``); C and robust labels go file by file."""
     from tqdm import tqdm
-    n = 0
-    for hand, split, obj, seed in tqdm(jobs, disable=not progress, dynamic_ncols=True, desc="judges"):
-        if deadline is not None and time.monotonic() > deadline:
-            break
-        path = result_path(out, hand, split, obj, seed)
+    todo = []
+    for job in jobs:
+        path = result_path(out, *job)
         with np.load(path) as z:
             missing = [b for b in cfg.backends if f"success_{b}" not in z]
-            if not missing or str(z["sim_config"]) != sim_signature():
-                continue
-            arrays = dict(z)
+            if missing and str(z["sim_config"]) == sim_signature():
+                todo.append((*job, missing, dict(z)))
+    changed = set()
+    bar = tqdm(total=sum(len(t[4]) for t in todo), disable=not progress, dynamic_ncols=True, desc="judges")
+    batched = [t for t in todo if "mjx" in t[4] and not cfg.robust]
+    for group in _mjx_groups(batched, cfg.mjx_batch):
+        if deadline is not None and time.monotonic() > deadline:
+            break
+        t = time.perf_counter()
+        scenes = [sim.make_scene(h, o) for h, _, o, _, _, _ in group]
+        rs = sim.evaluate_many(scenes, [g[-1]["q"] for g in group], backend="mjx")
+        per_grasp = (time.perf_counter() - t) / sum(len(g[-1]["q"]) for g in group)
+        for (h, sp, o, seed, missing, arrays), r in zip(group, rs):
+            arrays.update(_judge_arrays(r, "mjx", per_grasp * len(arrays["q"])))
+            missing.remove("mjx")
+            _write(result_path(out, h, sp, o, seed), arrays)
+            changed.add((h, sp, o, seed))
+        bar.update(len(group))
+    for hand, split, obj, seed, missing, arrays in todo:
+        if not missing:
+            continue
+        if deadline is not None and time.monotonic() > deadline:
+            break
+        bar.set_postfix_str(f"{hand} {obj} s{seed}")
         scene = sim.make_scene(hand, obj)
         for b in missing:
             arrays.update(_judge(cfg, scene, arrays["q"], b))
-        buf = io.BytesIO()
-        np.savez(buf, **arrays)
-        atomic_write(path, buf.getvalue())
-        n += 1
-    return n
+            bar.update(1)
+        _write(result_path(out, hand, split, obj, seed), arrays)
+        changed.add((hand, split, obj, seed))
+    bar.close()
+    return len(changed)
 
 
 def validate(cfg: EvalConfig) -> EvalConfig:
@@ -197,7 +240,6 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float
         if cur[1] != obj:
             d = fm.cfg.data     # the release's primitive set (kind, G, root)
             prims = api.load_primitives(obj, d.objects, d.primitives_g, d.primitives_root or None)
-            scene = sim.make_scene(hand, obj)
             cur = (hand, obj)
         key = jax.random.fold_in(jax.random.key(seed), stable_seed("eval", hand, obj) % (2**31))
         t = time.perf_counter()
@@ -207,15 +249,14 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float
         arrays = dict(q=q.astype(np.float32), synth_seconds=np.float64(t_synth),
                       joint_names=np.asarray(hands.load_hand(hand).joint_names),
                       sim_config=np.asarray(sim_signature()))
-        for b in cfg.backends:
-            t = time.perf_counter()
-            arrays.update(_judge(cfg, scene, q, b))
-            stats["judge_s"] += time.perf_counter() - t
-        buf = io.BytesIO()
-        np.savez(buf, **arrays)
-        atomic_write(result_path(out, hand, split, obj, seed), buf.getvalue())
+        _write(result_path(out, hand, split, obj, seed), arrays)   # judged below, with the rest
         stats["done"] += 1
         stats["synth_s"] += t_synth
+    t = time.perf_counter()
+    stats["judged"] = stats.get("judged", 0) + add_judges(cfg, out, todo[:stats["done"]], progress, deadline)
+    stats["judge_s"] = time.perf_counter() - t
+    if deadline is not None and time.monotonic() > deadline:
+        stats["stopped"] = "deadline"
     return stats
 
 

@@ -21,6 +21,8 @@ MJX when JAX has a GPU/TPU and C otherwise. The MJX path compiles once per hand 
 chunk size), not per object: the object's hulls are padded to a fixed shape (``HullPad``: 8
 slots of 32-vertex hulls by default) and enter the compiled rollout as model data
 (:mod:`.mjx_batch`). The C path builds the object's own model (its hulls only).
+:func:`evaluate_many` judges several scenes of a hand in one call; on MJX their grasps share
+batches (each grasp gathers its object's model), so objects with few grasps each fill a GPU.
 
 Robust success (``benchmark.md`` 7): :func:`evaluate_robust` runs the nominal test and every
 variant of :data:`ROBUST_VARIANTS` (:mod:`.variants`: hand collision as link-mesh
@@ -44,7 +46,8 @@ mixed quality for testing the test) and :mod:`.cli` (``python -m mango_jax sim``
 from mango_jax.sim.config import (CONTROL_SPEC, OBJECT_BODY, OBJECT_CONAFFINITY, OBJECT_CONTYPE,
                                   PROTOCOL_VERSION, PUSH_DIRS, STATE_SPEC, SimConfig, SimResult)
 from mango_jax.sim.controller import closing_directions, initial_state
-from mango_jax.sim.judge import default_backend, evaluate, mjx_compile_count, rollout_trajectory
+from mango_jax.sim.judge import (default_backend, evaluate, evaluate_many, mjx_compile_count,
+                                 rollout_trajectory)
 from mango_jax.sim.render import render_poses, render_strip
 from mango_jax.sim.robust import RobustResult, evaluate_robust, variant_scene
 from mango_jax.sim.scene import HAND_COLLISIONS, Scene, make_scene, object_hulls, scene_model
@@ -53,5 +56,5 @@ from mango_jax.sim.variants import ROBUST_VARIANTS, Variant
 __all__ = ["CONTROL_SPEC", "HAND_COLLISIONS", "OBJECT_BODY", "OBJECT_CONAFFINITY", "OBJECT_CONTYPE",
            "PROTOCOL_VERSION", "PUSH_DIRS", "ROBUST_VARIANTS", "RobustResult", "STATE_SPEC", "Scene",
            "SimConfig", "SimResult", "Variant", "closing_directions", "default_backend", "evaluate",
-           "evaluate_robust", "initial_state", "make_scene", "mjx_compile_count", "object_hulls",
+           "evaluate_many", "evaluate_robust", "initial_state", "make_scene", "mjx_compile_count", "object_hulls",
            "render_poses", "render_strip", "rollout_trajectory", "scene_model", "variant_scene"]

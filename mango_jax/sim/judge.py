@@ -51,21 +51,45 @@ def evaluate(hand, obj, q, cfg: SimConfig = SimConfig(), backend: str = "auto",
     geometric rule (diagnostics only; 0 holds the joint at q).
     """
     scene = hand if isinstance(hand, Scene) else make_scene(hand, obj, cfg)
-    q = check_inputs(scene, q)
+    return evaluate_many([scene], [q], backend, nthread, None if directions is None else [directions])[0]
+
+
+def _backend(backend: str) -> str:
     if backend == "auto":
         backend = default_backend()
     if backend not in ("mjx", "c"):
         raise ValueError(f"backend={backend!r}; valid: 'auto', 'mjx', 'c'")
-    dirs = _directions(scene, q, directions)
-    qpos0, ctrl = initial_state(scene, q, dirs)
-    qpen = qpos0.copy()
-    qpen[:, :q.shape[1]] = q
+    return backend
+
+
+def evaluate_many(scenes, qs, backend: str = "auto", nthread: int | None = None,
+                  directions=None) -> list[SimResult]:
+    """:func:`evaluate` on several scenes (Scene objects, e.g. one hand on many objects), one
+    SimResult per scene; qs: one q [B_k, Q] per scene. On MJX the scenes of one hand and padded
+    shape share batches (``mjx_batch.run_many``), so objects with few grasps each still fill a
+    GPU batch; labels equal :func:`evaluate`'s scene by scene. directions: None or one [B_k, J]
+    per scene."""
+    backend = _backend(backend)
+    if len(qs) != len(scenes) or (directions is not None and len(directions) != len(scenes)):
+        raise ValueError(f"evaluate_many: {len(scenes)} scenes need as many q batches (got {len(qs)})"
+                         + ("" if directions is None else f" and directions (got {len(directions)})"))
+    if backend == "mjx" and len(scenes) > 1:
+        from mango_jax.sim import mjx_batch
+        mjx_batch.check_batchable(scenes)      # before any work
+    states = []
+    for k, scene in enumerate(scenes):
+        q = check_inputs(scene, qs[k])
+        dirs = _directions(scene, q, None if directions is None else directions[k])
+        qpos0, ctrl = initial_state(scene, q, dirs)
+        qpen = qpos0.copy()
+        qpen[:, :q.shape[1]] = q
+        states.append((dirs, qpos0, ctrl, qpen))
     if backend == "mjx":
         from mango_jax.sim import mjx_batch    # imports MJX and JAX only when used
-        raw = mjx_batch.run(scene, qpos0, ctrl, qpen)
+        raws = mjx_batch.run_many(scenes, *zip(*[s[1:] for s in states])) if scenes else []
     else:
-        raw = c_batch.run(scene, qpos0, ctrl, qpen, nthread)
-    return _result(raw, dirs, scene.cfg, backend)
+        raws = [c_batch.run(sc, st[1], st[2], st[3], nthread) for sc, st in zip(scenes, states)]
+    return [_result(raw, st[0], sc.cfg, backend) for raw, st, sc in zip(raws, states, scenes)]
 
 
 def mjx_compile_count() -> int:

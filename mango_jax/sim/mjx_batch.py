@@ -32,7 +32,10 @@ data once every object's model has the same static fields:
 one compilation per hand, compile config, padded shape, hand collision and chunk size, shared
 by every object of the padded shape and by every config that differs only in ``DATA_FIELDS``
 (gains, timestep, impratio, ...: the robust-success variants of ``variants.py`` that change
-model data only).
+model data only). :func:`rollout_stacked` runs the scenes of one padded shape in one batch (their
+models stacked, each grasp gathering its own): the batched model changes float rounding, so
+marginal grasps' displacements move by millimetres as with any batch-size change (labels of the
+well-separated test grasps are unchanged, tests/test_sim.py).
 """
 from __future__ import annotations
 
@@ -202,59 +205,97 @@ def object_model(scene):
 
 # ----------------------------------------------------------------------------- rollout
 
+def _rollout_one(mx, force, n_steps, qpos, u, qp, *, cfg: SimConfig, ob: int, act_qadr: tuple):
+    """One grasp's rollout (see :func:`rollout`): qpos [nq], u [nu], qp [nq] -> dict of its results."""
+    forces = jnp.concatenate([jnp.zeros((1, 3), force.dtype), force])              # [7, 3]
+    closing = jnp.arange(7) == 0
+    qadr = jnp.asarray(np.asarray(act_qadr, np.int32))
+    d0 = mjx.make_data(mx)
+
+    def contacts(d):
+        return d._impl.contact.dist
+
+    dp = mjx.collision(mx, mjx.kinematics(mx, d0.replace(qpos=qp)))
+    pen = jnp.maximum(0.0, -jnp.min(contacts(dp), initial=jnp.inf))
+    u0 = qpos[qadr]
+    d = d0.replace(qpos=qpos, ctrl=u)
+
+    def phase(carry, xs):
+        f, is_close = xs
+        d, bad = carry
+        xfrc = jnp.zeros_like(d.xfrc_applied).at[ob, :3].set(f)
+        d = d.replace(xfrc_applied=xfrc)
+
+        def step(i, c):
+            d, bad = c
+            if cfg.ramp_time > 0:
+                ramp = jnp.minimum(1.0, (i + 1).astype(mx.opt.timestep.dtype) * mx.opt.timestep
+                                   / cfg.ramp_time)     # controller.ramp at the model's timestep
+                a = jnp.where(is_close, ramp, 1.0)
+                d = d.replace(ctrl=u0 + a * (u - u0))
+            d = mjx.step(mx, d)
+            bad = bad | ~jnp.all(jnp.isfinite(d.qpos)) | (jnp.max(jnp.abs(d.qvel)) > cfg.diverge_speed)
+            return d, bad
+
+        d, bad = jax.lax.fori_loop(0, n_steps, step, (d, bad))
+        return (d, bad), d.xipos[ob]
+
+    (d, bad), com = jax.lax.scan(phase, (d, jnp.zeros((), bool)), (forces, closing))
+    ncon = jnp.sum(contacts(d) <= 0.0)
+    return dict(com=com, bad=bad, ncon=ncon, pen=pen)
+
+
 @functools.partial(jax.jit, static_argnames=("cfg", "ob", "act_qadr"))
 def rollout(mx, force, n_steps, qpos0, ctrl, qpen, *, cfg: SimConfig, ob: int, act_qadr: tuple):
     """mx: padded scene model; force [6, 3] push forces (N); n_steps []: integrator steps per
     phase (data, so a config of another timestep shares the compilation); qpos0 [B, nq],
     ctrl [B, nu], qpen [B, nq] (pose for penetration) -> dict com [B, 7, 3], bad [B], ncon [B],
     pen [B]. ``cfg`` is a compile_config: the physics values come from ``mx``."""
-    forces = jnp.concatenate([jnp.zeros((1, 3)), force])                          # [7, 3]
-    closing = jnp.arange(7) == 0
-    n = n_steps
-    d0 = mjx.make_data(mx)
-    qadr = jnp.asarray(np.asarray(act_qadr, np.int32))
-
-    def contacts(d):
-        return d._impl.contact.dist
-
-    def one(qpos, u, qp):
-        dp = mjx.collision(mx, mjx.kinematics(mx, d0.replace(qpos=qp)))
-        pen = jnp.maximum(0.0, -jnp.min(contacts(dp), initial=jnp.inf))
-        u0 = qpos[qadr]
-        d = d0.replace(qpos=qpos, ctrl=u)
-
-        def phase(carry, xs):
-            f, is_close = xs
-            d, bad = carry
-            xfrc = jnp.zeros_like(d.xfrc_applied).at[ob, :3].set(f)
-            d = d.replace(xfrc_applied=xfrc)
-
-            def step(i, c):
-                d, bad = c
-                if cfg.ramp_time > 0:
-                    ramp = jnp.minimum(1.0, (i + 1).astype(mx.opt.timestep.dtype) * mx.opt.timestep
-                                       / cfg.ramp_time)     # controller.ramp at the model's timestep
-                    a = jnp.where(is_close, ramp, 1.0)
-                    d = d.replace(ctrl=u0 + a * (u - u0))
-                d = mjx.step(mx, d)
-                bad = bad | ~jnp.all(jnp.isfinite(d.qpos)) | (jnp.max(jnp.abs(d.qvel)) > cfg.diverge_speed)
-                return d, bad
-
-            d, bad = jax.lax.fori_loop(0, n, step, (d, bad))
-            return (d, bad), d.xipos[ob]
-
-        (d, bad), com = jax.lax.scan(phase, (d, jnp.zeros((), bool)), (forces, closing))
-        dist = contacts(d)
-        ncon = jnp.sum(dist <= 0.0)
-        return dict(com=com, bad=bad, ncon=ncon, pen=pen)
-
+    one = functools.partial(_rollout_one, mx, force, n_steps, cfg=cfg, ob=ob, act_qadr=act_qadr)
     return jax.vmap(one)(qpos0, ctrl, qpen)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "ob", "act_qadr"))
+def rollout_stacked(mxs, forces, idx, n_steps, qpos0, ctrl, qpen, *, cfg: SimConfig, ob: int,
+                    act_qadr: tuple):
+    """:func:`rollout` over several scenes of one padded shape in one batch: mxs the scenes'
+    models stacked on a leading axis [M], forces [M, 6, 3], idx [B] int32 (each grasp's scene);
+    the rest as :func:`rollout`. Each grasp gathers its own model (MJX vmaps over model data),
+    so a batch mixes objects freely and keeps a GPU busy where one object has few grasps."""
+    def one(i, qpos, u, qp):
+        mx = jax.tree_util.tree_map(lambda x: x[i], mxs)
+        return _rollout_one(mx, forces[i], n_steps, qpos, u, qp, cfg=cfg, ob=ob, act_qadr=act_qadr)
+    return jax.vmap(one)(idx, qpos0, ctrl, qpen)
 
 
 def compile_count() -> int:
     """Compilations :func:`rollout` holds (one per hand x compile config x padded shape x hand
-    collision x chunk size)."""
-    return rollout._cache_size()
+    collision x chunk size; :func:`rollout_stacked` adds one per hand x ... x chunk size)."""
+    return rollout._cache_size() + rollout_stacked._cache_size()
+
+
+def _static(scene) -> dict:
+    return dict(cfg=compile_config(scene.cfg), ob=scene.obj_body,
+                act_qadr=tuple(int(i) for i in scene.act_qadr))
+
+
+def _push_force(scene, dt):
+    """[6, 3] the protocol's push forces on the scene's object (N)."""
+    return jnp.asarray(PUSH_DIRS * scene.cfg.push_scale * scene.obj_mass * 9.81, dt)
+
+
+def _chunks(B: int, chunk: int, arrays, call) -> dict:
+    """call(*chunk_of_arrays) over chunks of ``chunk`` rows (the last padded by repeating its last
+    row, so one compilation serves every chunk) -> the results concatenated, host arrays."""
+    out = []
+    for s in range(0, B, chunk):
+        part = [x[s:s + chunk] for x in arrays]
+        pad = chunk - len(part[0])
+        if pad:
+            part = [np.concatenate([x, np.repeat(x[-1:], pad, 0)]) for x in part]
+        r = call(*part)
+        out.append({k: np.asarray(v)[:chunk - pad] for k, v in r.items()})
+    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}
 
 
 def run(scene, qpos0, ctrl, qpen) -> dict:
@@ -263,19 +304,45 @@ def run(scene, qpos0, ctrl, qpen) -> dict:
     cfg, mx = scene.cfg, scene.mjx_model
     if cfg.close_steps != cfg.push_steps:
         raise ValueError("the MJX path needs close_time == push_time (one loop length)")
-    B, chunk = len(qpos0), min(cfg.chunk, len(qpos0))
     dt = mx.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
-    force = jnp.asarray(PUSH_DIRS * cfg.push_scale * scene.obj_mass * 9.81, dt)
-    n_steps = jnp.asarray(cfg.close_steps, jnp.int32)
-    static = dict(cfg=compile_config(cfg), ob=scene.obj_body,
-                  act_qadr=tuple(int(i) for i in scene.act_qadr))
-    out = []
-    for s in range(0, B, chunk):
-        sl = slice(s, s + chunk)
-        a, b, c = qpos0[sl], ctrl[sl], qpen[sl]
-        pad = chunk - len(a)
-        if pad:
-            a, b, c = (np.concatenate([x, np.repeat(x[-1:], pad, 0)]) for x in (a, b, c))
-        r = rollout(mx, force, n_steps, *(jnp.asarray(x, dt) for x in (a, b, c)), **static)
-        out.append({k: np.asarray(v)[:chunk - pad] for k, v in r.items()})
-    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}
+    force, n_steps = _push_force(scene, dt), jnp.asarray(cfg.close_steps, jnp.int32)
+    call = functools.partial(rollout, mx, force, n_steps, **_static(scene))
+    return _chunks(len(qpos0), min(cfg.chunk, len(qpos0)),
+                   [np.asarray(x) for x in (qpos0, ctrl, qpen)],
+                   lambda a, b, c: call(*(jnp.asarray(x, dt) for x in (a, b, c))))
+
+
+def check_batchable(scenes) -> None:
+    """Raise ValueError unless the scenes can share one :func:`rollout_stacked` batch."""
+    s0 = scenes[0]
+    for sc in scenes:
+        if sc.cfg.close_steps != sc.cfg.push_steps:
+            raise ValueError("the MJX path needs close_time == push_time (one loop length)")
+        if (_static(sc) != _static(s0) or sc.cfg.close_steps != s0.cfg.close_steps
+                or sc.pad != s0.pad or sc.hand.name != s0.hand.name
+                or getattr(sc, "hand_collision", "primitives") != getattr(s0, "hand_collision", "primitives")):
+            raise ValueError(f"scenes {s0.hand.name}/{s0.obj_name} and {sc.hand.name}/{sc.obj_name}: one "
+                             "MJX batch needs one hand, compile config, step count, padded shape and "
+                             "hand collision; judge the others in their own evaluate_many call")
+
+
+def run_many(scenes, qpos0s, ctrls, qpens) -> list[dict]:
+    """:func:`run` for several scenes of one hand and padded shape at once (``sim.evaluate_many``):
+    their grasps share chunks of ``cfg.chunk`` (:func:`rollout_stacked`) -> one dict per scene."""
+    if len(scenes) < 2:     # one scene: the plain rollout (its model is not gathered per grasp)
+        return [run(sc, *x) for sc, *x in zip(scenes, qpos0s, ctrls, qpens)]
+    check_batchable(scenes)
+    s0 = scenes[0]
+    mxs = [sc.mjx_model for sc in scenes]
+    dt = mxs[0].qpos0.dtype
+    stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *mxs)
+    forces = jnp.stack([_push_force(sc, dt) for sc in scenes])
+    sizes = [len(q) for q in qpos0s]
+    idx = np.repeat(np.arange(len(scenes), dtype=np.int32), sizes)
+    arrays = [idx] + [np.concatenate([np.asarray(x) for x in xs]) for xs in (qpos0s, ctrls, qpens)]
+    n_steps = jnp.asarray(s0.cfg.close_steps, jnp.int32)
+    call = functools.partial(rollout_stacked, stacked, forces, **_static(s0))
+    raw = _chunks(len(idx), min(s0.cfg.chunk, len(idx)), arrays,
+                  lambda i, a, b, c: call(jnp.asarray(i), n_steps, *(jnp.asarray(x, dt) for x in (a, b, c))))
+    cuts = np.cumsum(sizes)[:-1]
+    return [dict(zip(raw, parts)) for parts in zip(*(np.split(v, cuts) for v in raw.values()))]
