@@ -48,6 +48,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 CANDIDATES = RESULTS / "graspdata_candidates"
 SOURCES = ("candidate", "baseline")
 JUDGES = ("c", "mjx", "mpr")
+PEN_BINS_MM = ((0, 2), (2, 5), (5, 10), (10, 1000))   # penetration at q (C), mm
 MARGIN = 0.01          # m: a disagreement is marginal when both displacements are this near the threshold
 
 
@@ -167,8 +168,12 @@ def _block(st: dict, m: np.ndarray, success_dist: float) -> dict:
 
 def _summary(st: dict, sources: np.ndarray, cfg, extra: dict) -> dict:
     allm = np.ones(len(st["done"]), bool)
+    pen = np.nan_to_num(st["penetration"], nan=-1.0)
     out = dict(n_pool=len(allm), **extra, **_block(st, allm, cfg.success_dist),
-               by_source={name: _block(st, sources == k, cfg.success_dist) for k, name in enumerate(SOURCES)})
+               by_source={name: _block(st, sources == k, cfg.success_dist) for k, name in enumerate(SOURCES)},
+               # does the MJX-C gap grow with the start penetration (synthesised grasps start inside)?
+               by_penetration_mm={f"{lo}-{hi}": _block(st, (pen >= lo / 1e3) & (pen < hi / 1e3), cfg.success_dist)
+                                  for lo, hi in PEN_BINS_MM})
     if out["n"]:
         out["meets"] = dict(rate_within_2_points=abs(out["rate_diff_points_mjx_c"]) <= 2,
                             agreement_at_least_c_mpr=out["agree_mjx_c"] >= out["agree_c_mpr"],
