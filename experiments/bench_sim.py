@@ -9,6 +9,10 @@ Prints one JSON line per measurement and a JSON table at the end (also written t
         --c-batch 256 --out bench_sim.json
 
 A time budget (--budget seconds) skips the remaining MJX batch sizes once it is spent.
+``--mixed K`` also times each MJX batch spread over K objects (the object and the first
+cmap.test objects after it; ``sim.evaluate_many``: each grasp gathers its object's model), the
+way Table I and the pool agreement batch their judging (throughput only: the same grasps on
+every object).
 """
 from __future__ import annotations
 
@@ -41,6 +45,7 @@ def main():
     p.add_argument("--mjx-on-cpu", action="store_true",
                    help="run MJX even when JAX has no accelerator (minutes of compile, slow)")
     p.add_argument("--budget", type=float, default=330.0)
+    p.add_argument("--mixed", type=int, default=0, help="also time MJX batches over K objects")
     p.add_argument("--out", default=None)
     a = p.parse_args()
     import jax
@@ -91,6 +96,8 @@ def main():
                        hulls=scene.n_hulls)
             rows.append(row)
             print(json.dumps(row), flush=True)
+            if a.mixed > 1:
+                rows.append(_mixed(a, hand, cfg, b, qb, T, device))
     table = dict(config=dict(timestep=cfg.timestep, steps_per_grasp=T, iterations=cfg.iterations,
                              ls_iterations=cfg.ls_iterations, solver=cfg.solver,
                              integrator=cfg.integrator, max_contact_points=cfg.max_contact_points,
@@ -101,6 +108,27 @@ def main():
         tmp = Path(a.out).with_suffix(".tmp")
         tmp.write_text(json.dumps(table, indent=1))
         os.replace(tmp, a.out)
+
+
+def _mixed(a, hand: str, cfg, b: int, qb: np.ndarray, T: int, device: str) -> dict:
+    """One MJX batch of b grasps over a.mixed objects (evaluate_many), timed on its second call."""
+    from mango_jax import assets
+    objs = [a.object] + [o for o in assets.split_objects("cmap.test") if o != a.object][:a.mixed - 1]
+    scenes = [sim.make_scene(hand, o, dataclasses.replace(cfg, chunk=b)) for o in objs]
+    qs = np.array_split(qb, len(objs))
+    t = time.perf_counter()
+    sim.evaluate_many(scenes, qs, backend="mjx")
+    t_first = time.perf_counter() - t
+    t = time.perf_counter()
+    rs = sim.evaluate_many(scenes, qs, backend="mjx")
+    dt = time.perf_counter() - t
+    row = dict(hand=hand, backend="mjx-mixed", device=device, batch=b, objects=len(objs),
+               hulls=[sc.n_hulls for sc in scenes], seconds=round(dt, 2),
+               compile_s=round(t_first - dt, 1), env_steps_per_s=round(b * T / dt),
+               grasps_per_s=round(b / dt, 1),
+               success_rate=round(float(np.mean(np.concatenate([r.success for r in rs]))), 3))
+    print(json.dumps(row), flush=True)
+    return row
 
 
 if __name__ == "__main__":
