@@ -253,7 +253,7 @@ def test_mjx_one_compilation_serves_two_objects(res_mjx, before):
 def test_mjx_batch_of_two_objects_gives_each_its_labels(res_mjx, batch, before):
     """evaluate_many mixes two objects' grasps in one MJX batch (each grasp gathers its object's
     model): every scene gets the labels its own run gave, the penetration to float rounding,
-    from one compilation for any number of objects."""
+    from one compilation for any number of objects (the stack has a fixed number of slots)."""
     ref = before[(HAND, OBJ_8HULLS)]
     scenes = [sim.make_scene(HAND, OBJ), sim.make_scene(HAND, OBJ_8HULLS)]
     q8 = np.asarray(ref["q"], np.float32)
@@ -263,8 +263,9 @@ def test_mjx_batch_of_two_objects_gives_each_its_labels(res_mjx, batch, before):
     _assert_as_before(r_cube, before[(HAND, OBJ)]["mjx"])
     _assert_as_before(r_8, ref["mjx"])
     np.testing.assert_allclose(r_cube.penetration, res_mjx[0].penetration, rtol=0, atol=1e-6)
-    n1 = sim.mjx_compile_count()      # other objects, another split of the batch: no new compilation
-    sim.evaluate_many(scenes[::-1], [q8[:2], np.concatenate([batch, q8[2:]])], backend="mjx")
+    n1 = sim.mjx_compile_count()      # three scenes, another split of the batch: no new compilation
+    sim.evaluate_many(scenes[::-1] + scenes[:1], [q8[:2], batch[:2], np.concatenate([batch[2:], q8[2:]])],
+                      backend="mjx")
     assert sim.mjx_compile_count() == n1
     with pytest.raises(ValueError, match="one hand"):
         sim.evaluate_many([scenes[0], sim.make_scene("allegro", OBJ)], [batch, batch], backend="mjx")

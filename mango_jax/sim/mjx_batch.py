@@ -312,6 +312,9 @@ def run(scene, qpos0, ctrl, qpen) -> dict:
                    lambda a, b, c: call(*(jnp.asarray(x, dt) for x in (a, b, c))))
 
 
+MODEL_SLOTS = 64    # scenes per rollout_stacked stack (a fixed shape: one compilation per hand)
+
+
 def check_batchable(scenes) -> None:
     """Raise ValueError unless the scenes can share one :func:`rollout_stacked` batch."""
     s0 = scenes[0]
@@ -333,10 +336,18 @@ def run_many(scenes, qpos0s, ctrls, qpens) -> list[dict]:
         return [run(sc, *x) for sc, *x in zip(scenes, qpos0s, ctrls, qpens)]
     check_batchable(scenes)
     s0 = scenes[0]
+    if len(scenes) > MODEL_SLOTS:      # more scenes than one compiled stack holds: in parts
+        k = MODEL_SLOTS
+        return [r for i in range(0, len(scenes), k)
+                for r in run_many(scenes[i:i + k], qpos0s[i:i + k], ctrls[i:i + k], qpens[i:i + k])]
+    # The stack always has MODEL_SLOTS models (the last repeated), so any number of scenes
+    # shares one compilation.
     mxs = [sc.mjx_model for sc in scenes]
+    mxs += mxs[-1:] * (MODEL_SLOTS - len(mxs))
     dt = mxs[0].qpos0.dtype
     stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *mxs)
-    forces = jnp.stack([_push_force(sc, dt) for sc in scenes])
+    forces = [_push_force(sc, dt) for sc in scenes]
+    forces = jnp.stack(forces + forces[-1:] * (MODEL_SLOTS - len(forces)))
     sizes = [len(q) for q in qpos0s]
     idx = np.repeat(np.arange(len(scenes), dtype=np.int32), sizes)
     arrays = [idx] + [np.concatenate([np.asarray(x) for x in xs]) for xs in (qpos0s, ctrls, qpens)]
