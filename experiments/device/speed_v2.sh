@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Run: run(command="bash experiments/device/speed_v2.sh", carry=[".whl_slim", ".devassets"])
+# Issue 18 item 6 (protocol v2 speed on a realistic object) and issue 19 item 5 (synthesis speed),
+# on one card, nothing else running: the simulation test of all four hands on an 8-hull object
+# (ycb+mustard_bottle), MJX at B=4096 (one object, and the batch spread over 8 objects as Table I
+# judges it) against MuJoCo C on all cores; then the release's synthesis speed. Each part has a
+# time budget, so the call returns what it measured.
+set -uo pipefail
+[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
+export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+source experiments/device/assets_unpack.sh
+nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
+git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt; nproc >> $OUT/device.txt
+t0=$(date +%s)
+timeout ${SIM_TL:-400} python3 experiments/bench_sim.py --object ycb+mustard_bottle --batches 4096 --mixed 8 \
+  --c-batch 512 --c-threads $(nproc) --budget $(( ${SIM_TL:-400} - 60 )) --out $OUT/bench_sim_v2.json 2>&1 \
+  | grep -v Warn | grep '^{' | tee $OUT/bench_sim_v2.log
+echo "sim bench done at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+timeout ${SYN_TL:-160} python3 experiments/bench_realise.py --hands ${HANDS:-barrett,allegro,shadowhand,sharpawave} \
+  --batches 1000,100 --out $OUT/bench_realise.json 2>&1 | grep -v Warn | tail -12 | tee $OUT/bench_realise.log
+echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
