@@ -4,11 +4,7 @@
 # (experiments/results/sim_agreement_pool_grasps.npz, 1,200 synthesised grasps per seen hand);
 # results (pool.json, per-grasp pool.<hand>.npz) in $OUT, written after every hand.
 set -uo pipefail
-[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-source experiments/device/assets_unpack.sh
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt; nproc >> $OUT/device.txt
+source experiments/device/setup.sh
 t0=$(date +%s)
 timeout ${TL:-400} python3 experiments/sim_agreement_pool.py --out $OUT/pool.json --threads $(nproc) \
   --time-limit $(( ${TL:-400} - 20 )) 2>&1 | grep -v Warn | tee $OUT/pool.log | tail -8

@@ -6,11 +6,7 @@
 # judges it) against MuJoCo C on all cores; then the release's synthesis speed. Each part has a
 # time budget, so the call returns what it measured.
 set -uo pipefail
-[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-source experiments/device/assets_unpack.sh
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt; nproc >> $OUT/device.txt
+source experiments/device/setup.sh
 t0=$(date +%s)
 timeout ${SIM_TL:-400} python3 experiments/bench_sim.py --object ycb+mustard_bottle --batches 4096 --mixed 8 \
   --c-batch 512 --c-threads $(nproc) --budget $(( ${SIM_TL:-400} - 60 )) --out $OUT/bench_sim_v2.json 2>&1 \
