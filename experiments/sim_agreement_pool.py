@@ -139,30 +139,40 @@ def pack(path: Path, n: int, seed: int, hands: list[str]) -> None:
 # ----------------------------------------------------------------------------- judge
 
 def _block(st: dict, m: np.ndarray, success_dist: float) -> dict:
-    """Summary of the grasps of mask m among the done ones."""
-    m = m & st["done"]
-    n = int(m.sum())
-    if not n:
+    """Summary of the grasps of mask m: each judge's rate over the grasps it has judged, each
+    comparison over the grasps both judges have (a run with --judges fills some judges first)."""
+    dj = {j: m & st[f"done_{j}"] for j in JUDGES}
+    n = int((m & st["done"]).sum())
+    if not any(d.any() for d in dj.values()):
         return dict(n=0)
-    s = {j: st[f"success_{j}"][m] == 1 for j in JUDGES}
-    near = {j: np.abs(st[f"disp_{j}"][m] - success_dist) <= MARGIN for j in JUDGES}
+    s = {j: st[f"success_{j}"] == 1 for j in JUDGES}
+    near = {j: np.abs(st[f"disp_{j}"] - success_dist) <= MARGIN for j in JUDGES}
+
+    def rate(x, w):
+        return round(100 * float(x[w].mean()), 2) if w.any() else None
 
     def dis(a, b):
-        x = s[a] != s[b]
+        w = dj[a] & dj[b]
+        x = (s[a] != s[b]) & w
         marg = x & near[a] & near[b]
-        return dict(n=int(x.sum()), marginal=int(marg.sum()), bifurcation=int((x & ~marg).sum()),
-                    **{f"{a}_holds_{b}_fails": int((s[a] & ~s[b]).sum()),
-                       f"{b}_holds_{a}_fails": int((s[b] & ~s[a]).sum())})
+        return dict(n_both=int(w.sum()), n=int(x.sum()), marginal=int(marg.sum()),
+                    bifurcation=int((x & ~marg).sum()),
+                    **{f"{a}_holds_{b}_fails": int((s[a] & ~s[b] & w).sum()),
+                       f"{b}_holds_{a}_fails": int((s[b] & ~s[a] & w).sum())})
 
-    rec = st["rec_success"][m]
-    known = rec >= 0
-    return dict(n=n, success={j: int(s[j].sum()) for j in JUDGES},
-                rate_pct={j: round(100 * float(s[j].mean()), 2) for j in JUDGES},
-                rate_diff_points_mjx_c=round(100 * float(s["mjx"].mean() - s["c"].mean()), 2),
-                agree_mjx_c=round(float((s["mjx"] == s["c"]).mean()), 4),
-                agree_c_mpr=round(float((s["c"] == s["mpr"]).mean()), 4),
+    def agree(a, b):
+        w = dj[a] & dj[b]
+        return round(float((s[a] == s[b])[w].mean()), 4) if w.any() else None
+
+    both = dj["mjx"] & dj["c"]
+    diff = (round(100 * float(s["mjx"][both].mean() - s["c"][both].mean()), 2) if both.any() else None)
+    rec, known = st["rec_success"], (st["rec_success"] >= 0) & dj["c"]
+    return dict(n=n, judged={j: int(dj[j].sum()) for j in JUDGES},
+                success={j: int(s[j][dj[j]].sum()) for j in JUDGES},
+                rate_pct={j: rate(s[j], dj[j]) for j in JUDGES},
+                rate_diff_points_mjx_c=diff, agree_mjx_c=agree("mjx", "c"), agree_c_mpr=agree("c", "mpr"),
                 disagree_mjx_c=dis("mjx", "c"), disagree_c_mpr=dis("c", "mpr"),
-                diverged={j: int(st[f"diverged_{j}"][m].sum()) for j in JUDGES},
+                diverged={j: int(st[f"diverged_{j}"][dj[j]].sum()) for j in JUDGES},
                 c_vs_recorded=dict(n=int(known.sum()), agree=int((rec[known] == s["c"][known]).sum())))
 
 
@@ -174,11 +184,12 @@ def _summary(st: dict, sources: np.ndarray, cfg, extra: dict) -> dict:
                # does the MJX-C gap grow with the start penetration (synthesised grasps start inside)?
                by_penetration_mm={f"{lo}-{hi}": _block(st, (pen >= lo / 1e3) & (pen < hi / 1e3), cfg.success_dist)
                                   for lo, hi in PEN_BINS_MM})
-    if out["n"]:
+    if out["n"] and out["agree_mjx_c"] is not None:
         out["meets"] = dict(rate_within_2_points=abs(out["rate_diff_points_mjx_c"]) <= 2,
                             agreement_at_least_c_mpr=out["agree_mjx_c"] >= out["agree_c_mpr"],
                             at_least_1000=out["n"] >= 1000)
     out["seconds"] = {j: round(float(v), 1) for j, v in zip(JUDGES, st["seconds"])}
+    out["judged_on"] = {j: str(st[f"device_{j}"]) for j in JUDGES if f"device_{j}" in st}
     return out
 
 
@@ -189,12 +200,14 @@ def _state(path: Path, n: int, key: str) -> dict:
         z = load_npz(path, ("key", "done"))
         if str(z["key"]) != key:
             raise SystemExit(f"{path} was judged on another pool or setting; remove it or pick another --out")
-        return {k: v for k, v in z.items() if k not in ("pack_index", "source", "obj")}
+        st = {k: v for k, v in z.items() if k not in ("pack_index", "source", "obj")}
+        return {f"done_{j}": st["done"].copy() for j in JUDGES} | st
     st = dict(key=np.array(key), done=np.zeros(n, bool), penetration=np.full(n, np.nan, np.float32),
               seconds=np.zeros(len(JUDGES)))
     for j in JUDGES:
         st |= {f"success_{j}": np.full(n, -1, np.int8), f"disp_{j}": np.full(n, np.nan, np.float32),
-               f"diverged_{j}": np.zeros(n, bool), f"ncon_{j}": np.full(n, -1, np.int16)}
+               f"diverged_{j}": np.zeros(n, bool), f"ncon_{j}": np.full(n, -1, np.int16),
+               f"done_{j}": np.zeros(n, bool)}
     return st
 
 
@@ -218,10 +231,13 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     st["rec_success"] = pk["rec_success"][ids]
     extra = dict(device=f"{jax.devices()[0].device_kind if gpu else 'CPU'}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
-    todo = [g[~st["done"][g]] for g in groups if not st["done"][g].all()]
-    print(f"{hand}: {int(sel.sum())} selected, {int(st['done'][sel].sum())} done, {len(todo)} objects to go,"
-          f" MJX chunk {chunk} on {jax.default_backend()}", flush=True)
-    # Blocks of --block objects (default: all), every judge on a block, then its results are
+    judges = [j for j in JUDGES if j in a.judges]
+    left = lambda g: g[~np.all([st[f"done_{j}"][g] for j in judges], axis=0)]   # noqa: E731
+    todo = [t for g in groups if len(t := left(g))]
+    print(f"{hand}: {int(sel.sum())} selected, {int(st['done'][sel].sum())} done by every judge, "
+          f"{len(todo)} objects to go for {','.join(judges)}, MJX chunk {chunk} on {jax.default_backend()}",
+          flush=True)
+    # Blocks of --block objects (default: all), every asked judge on a block, then its results are
     # written; MJX batches mix a block's objects (sim.evaluate_many), so chunks stay full.
     per_block = a.block or len(todo) or 1
     spent = []
@@ -233,26 +249,35 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
         tg = time.perf_counter()
         names = [str(pk["objects"][obj[g[0]]]) for g in block]
         scenes = [sim.make_scene(hand, n, cfg) for n in names]
-        rs = {}
-        for j in JUDGES:
+        counts = {}
+        for j in judges:
+            part = [(sc, g[~st[f"done_{j}"][g]]) for sc, g in zip(scenes, block)]
+            part = [(sc, g) for sc, g in part if len(g)]
+            if not part:
+                continue
             t = time.perf_counter()
+            scs, gs = [p[0] for p in part], [p[1] for p in part]
             if j == "mjx":
-                rs[j] = sim.evaluate_many(scenes, [q[g] for g in block], backend="mjx")
+                rs = sim.evaluate_many(scs, [q[g] for g in gs], backend="mjx")
             else:
-                for sc in scenes:     # C's other collider (MPR), as sim_collider_floor._judge
+                for sc in scs:     # C's other collider (MPR), as sim_collider_floor._judge
                     flags = int(sc.mj_model.opt.disableflags)
                     bit = int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
                     sc.mj_model.opt.disableflags = (flags | bit) if j == "mpr" else (flags & ~bit)
-                rs[j] = sim.evaluate_many(scenes, [q[g] for g in block], backend="c", nthread=a.threads)
+                rs = sim.evaluate_many(scs, [q[g] for g in gs], backend="c", nthread=a.threads)
             st["seconds"][JUDGES.index(j)] += time.perf_counter() - t
-            for g, r in zip(block, rs[j]):
+            st[f"device_{j}"] = np.array(extra["device"] if j == "mjx" else f"C on {a.threads} threads")
+            for g, r in zip(gs, rs):
                 st[f"success_{j}"][g] = r.success
                 st[f"disp_{j}"][g] = r.displacement
                 st[f"diverged_{j}"][g] = r.diverged
                 st[f"ncon_{j}"][g] = r.contact_count
-        for g, r in zip(block, rs["c"]):
-            st["penetration"][g] = r.penetration
-            st["done"][g] = True
+                st[f"done_{j}"][g] = True
+                if j == "c":
+                    st["penetration"][g] = r.penetration
+            counts[j] = sum(int(r.success.sum()) for r in rs)
+        for g in block:
+            st["done"][g] = np.all([st[f"done_{j}"][g] for j in JUDGES], axis=0)
         atomic_write(path, npz_bytes(**{k: v for k, v in st.items() if k != "rec_success"},
                                      pack_index=ids, source=src, obj=obj))
         res[hand] = _summary(st, src, cfg, extra)
@@ -260,7 +285,7 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
         spent.append(time.perf_counter() - tg)
         n_blk = sum(len(g) for g in block)
         print(f"{hand} objects {bi + 1}-{bi + len(block)}/{len(todo)} ({names[0]}{', ...' if len(block) > 1 else ''}; "
-              f"{n_blk} grasps): " + " ".join(f"{j} {sum(int(r.success.sum()) for r in rs[j])}" for j in JUDGES)
+              f"{n_blk} grasps): " + " ".join(f"{j} {c}" for j, c in counts.items())
               + f"  {spent[-1]:.1f} s; done {int(st['done'][sel].sum())}/{int(sel.sum())}", flush=True)
     return True
 
@@ -278,11 +303,16 @@ def main(argv=None) -> int:
                    "(default 4096 on a GPU, 8 on a CPU)")
     p.add_argument("--block", type=int, default=0, help="objects judged and written together (0 = all)")
     p.add_argument("--threads", type=int, default=os.cpu_count(), help="MuJoCo C threads")
+    p.add_argument("--judges", default=",".join(JUDGES), type=lambda v: v.split(","),
+                   help="judges to run now (c, mjx, mpr); the others' results are kept, so C can be "
+                   "judged on a CPU and MJX later on a GPU into the same files")
     p.add_argument("--override", default="{}", help="JSON SimConfig fields for judging")
     p.add_argument("--time-limit", type=float, default=None, help="seconds: start no object that "
                    "would end past it by the mean object time so far (the first one always runs)")
     p.add_argument("--out", type=Path, default=RESULTS / "sim_agreement_pool.json")
     a = p.parse_args(argv)
+    if bad := set(a.judges) - set(JUDGES):
+        raise SystemExit(f"--judges: unknown {sorted(bad)}; choose from {', '.join(JUDGES)}")
     if a.pack:
         hands = a.hands.split(",") if a.hands else assets.split_hands("seen") + assets.split_hands("unseen")
         pack(a.pack, a.per_hand, a.seed, hands)

@@ -9,13 +9,9 @@
 # Returns gaussians_budgets.tgz: unpack here with `tar xzf gaussians_budgets.tgz -C mango_jax/data/gaussians`
 # (g64/, g128/, g512/; about 4 MB), and logs.tgz.
 set -uo pipefail
-[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-source experiments/device/assets_unpack.sh   # the meshes
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 END=${END:-540}; BATCH=${BATCH:-8}; BUDGETS=${BUDGETS:-64,128,512}; GB=/tmp/gbudgets
 t0=$(date +%s)
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
 L=/tmp/logs; mkdir -p $L $GB
 finish() {
   (cd $GB && tar czf $OUT/gaussians_budgets.tgz $(ls -d g* 2>/dev/null))

@@ -20,13 +20,9 @@
 # ~16 MB, a release 5.5 MB, so mind the 64 MiB a call takes). ORACLE=1 adds each variant's
 # realisation oracle (experiments/realise_oracle.py --variant) after the run.
 set -uo pipefail
-[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-source experiments/device/assets_unpack.sh   # the judges and primitives need the meshes
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 END=${END:-560}; VARIANTS=${VARIANTS:-}; A=runs/ablations
 t0=$(date +%s)
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt; nproc >> $OUT/device.txt
 L=/tmp/logs; mkdir -p $L $A
 finish() {
   cp $A/table2.md $L/ 2>/dev/null

@@ -3,10 +3,7 @@
 # Synthesis speed (field network + realisation, no simulation) of the package's release on the
 # device's GPU: experiments/bench_realise.py, batches 100 and 1000 (HANDS, default all four).
 set -uo pipefail
-python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 t0=$(date +%s)
 timeout ${TL:-240} python3 experiments/bench_realise.py --hands ${HANDS:-barrett,allegro,shadowhand,sharpawave} \
   --batches ${BATCHES:-1000,100} --out $OUT/bench_realise.json 2>&1 | grep -v Warn | tee $OUT/bench_realise.log

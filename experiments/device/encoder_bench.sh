@@ -5,10 +5,7 @@
 # synthesis speed (bench_realise.py, the package's field release; its speed does not depend on
 # which encoder's weights are in the package).
 set -uo pipefail
-python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 L=/tmp/logs; mkdir -p $L; trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
 t0=$(date +%s); END=${END:-450}
 ENC_TL=${ENC_TL:-150} source experiments/device/encoders.sh

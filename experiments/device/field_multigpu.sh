@@ -5,10 +5,7 @@
 # scaling: same data stream, so the same losses), then at 24 per GPU on all N (weak scaling);
 # steps/s, epoch time and the final validation loss of each, as field_multigpu.json + logs.tgz.
 set -uo pipefail
-python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 N=$(nvidia-smi -L | wc -l); STEPS=${STEPS:-3000}; L=/tmp/logs; mkdir -p $L
 trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
 t0=$(date +%s)

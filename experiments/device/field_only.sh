@@ -2,10 +2,8 @@
 # One short device call: the field model with the committed encoder release, sized by a short
 # timing run so that training ends by END s; returns the release, metrics and logs.
 set -uo pipefail
-python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 END=${END:-450}
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
 L=/tmp/logs; mkdir -p $L; trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
 t0=$(date +%s)
 python3 -m mango_jax train --workdir /tmp/runs/ftime --no-progress --config.epochs=0.1 \

@@ -6,11 +6,8 @@
 # steps, sized by a concurrent timing run so that both end by END s; both exported. Returns
 # field_model.msgpack (the faster), field_model_paper_lr.msgpack and logs.tgz.
 set -uo pipefail
-python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 END=${END:-550}; LR_FAST=${LR_FAST:-1e-4}; ARGS=${ARGS:-}
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
 L=/tmp/logs; mkdir -p $L /tmp/runs; trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
 t0=$(date +%s)
 export XLA_PYTHON_CLIENT_MEM_FRACTION=0.4

@@ -9,11 +9,7 @@
 # and changed candidate, round-label, pair and judge files, to unpack over the checkout and follow
 # with `make robust` here (merges; judges what the call did not reach).
 set -uo pipefail
-python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-source experiments/device/assets_unpack.sh
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 t0=$(date +%s); TL=${TL:-540}; touch /tmp/t_start
 G=mango_jax/data/grasps C=experiments/results/graspdata_candidates J=experiments/results/robust_trainset_all
 timeout $(( TL - 120 )) python3 -m mango_jax data data --hands ${HANDS//,/ } --grasps $G --candidates $C \

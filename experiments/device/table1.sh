@@ -7,14 +7,9 @@
 # the returned eval.tgz (unpack it into runs/eval here and `python -m mango_jax eval run` goes on).
 # EVAL_ARGS: extra --config.KEY=VALUE overrides (default: seed 0 only, both judges).
 set -uo pipefail
-[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-source experiments/device/assets_unpack.sh   # the judge needs the meshes
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 TL=${TL:-480}; ED=${ED:-/tmp/eval}
 EVAL_ARGS=${EVAL_ARGS:---config.seeds=0 --config.backends=c,mjx}
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
-nproc >> $OUT/device.txt
 t0=$(date +%s)
 timeout $TL python3 -m mango_jax eval run --out $ED --no-progress $EVAL_ARGS > /tmp/eval_run.log 2>&1
 echo "eval run rc $? after $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt

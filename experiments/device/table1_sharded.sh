@@ -7,14 +7,11 @@
 # folder), then `eval table` over all of them. Each process's C judge gets its share of the cores.
 # Resumable like table1.sh: unpack the returned eval.tgz into runs/eval and rerun.
 set -uo pipefail
-[ -d /tmp/site/mujoco ] || python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
-source experiments/device/assets_unpack.sh
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 TL=${TL:-480}; ED=${ED:-/tmp/eval}
 EVAL_ARGS=${EVAL_ARGS:---config.seeds=0 --config.backends=c,mjx}
 N=$(nvidia-smi -L | wc -l); NT=$(( $(nproc) / N ))
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; echo "gpus $N, C threads per shard $NT" | tee -a $OUT/device.txt
+echo "gpus $N, C threads per shard $NT" | tee -a $OUT/device.txt
 t0=$(date +%s)
 for i in $(seq 0 $((N - 1))); do
   CUDA_VISIBLE_DEVICES=$i timeout $TL python3 -m mango_jax eval run --out $ED --no-progress --shard $i/$N \

@@ -436,11 +436,22 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
 
 # ------------------------------------------------------------------------------------ release
 
+# Keys added (or whose default changed) after releases were saved, with the value those older
+# configs were trained under: a saved dict without the key meant this, not today's default.
+_OLD_DEFAULTS: dict[tuple[str, ...], Any] = {
+    ("data", "grasps"): "nominal",     # before training set v2: every stored grasp
+}
+
+
 def _legacy(d: dict) -> dict:
-    """A saved config dict with the keys whose default changed since filled as they were then:
-    configs saved before training set v2 (no ``data.grasps``) were trained on every stored grasp."""
-    d = dict(d, data=dict(d.get("data", {})))
-    d["data"].setdefault("grasps", "nominal")
+    """A saved config dict with each key of :data:`_OLD_DEFAULTS` it lacks filled as it was then."""
+    d = dict(d)
+    for path, value in _OLD_DEFAULTS.items():
+        node = d
+        for k in path[:-1]:
+            node[k] = dict(node.get(k, {}))
+            node = node[k]
+        node.setdefault(path[-1], value)
     return d
 
 
