@@ -135,11 +135,13 @@ def test_resume_after_stop_gives_the_same_losses(tmp_path):
     assert full["step"] == 6
     part = T.train(dataclasses.replace(cfg, time_limit_s=1e-9), tmp_path / "b", progress=False)
     assert part["stopped"] == "time_limit" and part["step"] == 1
+    part = T.train(dataclasses.replace(cfg, stop_at_step=3), tmp_path / "b", progress=False)
+    assert part["stopped"] == "step_limit" and part["resumed_from"] == 1 and part["step"] == 3
     rest = T.train(cfg, tmp_path / "b", progress=False)
-    assert rest["resumed_from"] == 1 and rest["step"] == 6
+    assert rest["resumed_from"] == 3 and rest["step"] == 6 and rest["stopped"] is None
     read = lambda p: {r["step"]: r["l_reg"] for r in map(json.loads, open(p / "metrics.jsonl"))}
     a, b = read(tmp_path / "a"), read(tmp_path / "b")
-    assert sorted(b) == [2, 4, 6]     # row 2 spans the stop: steps 1 and 2, as in the unbroken run
+    assert sorted(b) == [2, 4, 6]     # rows 2 and 4 span the stops, as in the unbroken run
     for s in (2, 4, 6):
         assert b[s] == pytest.approx(a[s], rel=1e-5)
     # A different model config refuses to resume the workdir.
@@ -166,6 +168,8 @@ def test_release_round_trip_and_bad_releases(tmp_path, data):
 def test_config_errors_come_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="batch_size must be > 0"):
         T.train(dataclasses.replace(TINY, batch_size=0), tmp_path / "x", progress=False)
+    with pytest.raises(ValueError, match="stop_at_step=-1 must be >= 0"):
+        T.train(dataclasses.replace(TINY, stop_at_step=-1), tmp_path / "x", progress=False)
     with pytest.raises(ValueError, match="valid: \\('mahalanobis', 'euclidean'\\)"):
         T.validate(dataclasses.replace(TINY, fields="cosine"))
     with pytest.raises(ValueError, match="unknown config key 'net.width'"):

@@ -9,10 +9,9 @@ source experiments/device/setup.sh   # wheels, paths, assets (when carried), dev
 N=$(nvidia-smi -L | wc -l); STEPS=${STEPS:-3000}; L=/tmp/logs; mkdir -p $L
 trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
 t0=$(date +%s)
-run() {   # name, visible GPUs, batch
-  local ep; ep=$(python3 -c "print($STEPS * $3 / 9480)")   # ~ training grasps of the robust set: ~STEPS steps
+run() {   # name, visible GPUs, batch: the first STEPS steps of the full schedule
   CUDA_VISIBLE_DEVICES=$2 timeout ${TL:-170} python3 -m mango_jax train --workdir /tmp/runs/$1 --no-progress \
-    --config.batch_size=$3 --config.epochs=$ep --config.eval_every=$STEPS --config.ckpt_every=100000 \
+    --config.batch_size=$3 --config.stop_at_step=$STEPS --config.eval_every=$STEPS --config.ckpt_every=100000 \
     --config.log_every=200 > $L/$1.log 2>&1
   cp /tmp/runs/$1/metrics.jsonl $L/metrics_$1.jsonl 2>/dev/null
   echo "$1 done at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt

@@ -75,17 +75,20 @@ class FieldTrainConfig:
     ckpt_every: int = 2000
     keep_checkpoints: int = 2
     time_limit_s: float = 0.0            # checkpoint and return after this long; 0 = off
+    stop_at_step: int = 0                # checkpoint and return at this step (benchmarks); 0 = off
 
 
 # Fields that may change when a run is resumed (they do not change the model or its data stream).
 _RESUMABLE = {"log_every", "eval_every", "ckpt_every", "keep_checkpoints", "time_limit_s", "epochs",
-              "val_max"}
+              "val_max", "stop_at_step"}
 
 
 def validate(cfg: FieldTrainConfig) -> FieldTrainConfig:
     """Raise ValueError on a config that cannot train (before anything is written)."""
     config_lib.validate_positive(cfg, ("batch_size", "epochs", "lr", "log_every", "eval_every",
                                        "ckpt_every", "keep_checkpoints", "net.d", "net.dz", "net.knn"))
+    if cfg.stop_at_step < 0:
+        raise ValueError(f"config stop_at_step={cfg.stop_at_step} must be >= 0 (0 = off)")
     if cfg.fields not in fields.KINDS:
         raise ValueError(f"config fields={cfg.fields!r}; valid: {fields.KINDS}")
     if cfg.data.q0 not in fd.Q0_PAIRINGS:
@@ -414,7 +417,7 @@ def train(cfg: FieldTrainConfig, workdir: str | os.PathLike, progress: bool = Tr
                     f.write(json.dumps(record) + "\n")
             stop = save_or_stop(mngr, state, done, steps, cfg.ckpt_every, t_start,
                                 cfg.time_limit_s, intr.hit, to_host=jax.process_count() == 1,
-                                window=window)
+                                window=window, stop_at_step=cfg.stop_at_step)
             bar.update(1)
             if stop:
                 stopped = stop

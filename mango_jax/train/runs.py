@@ -190,17 +190,20 @@ class MetricsWindow:
 
 def save_or_stop(mngr, state, done: int, total: int, every: int, t_start: float, time_limit_s: float,
                  interrupted: bool, to_host: bool = False,
-                 window: MetricsWindow | None = None) -> str | None:
+                 window: MetricsWindow | None = None, stop_at_step: int = 0) -> str | None:
     """Checkpoint every ``every`` steps, at the last step and before a stop; returns why the loop
-    must stop ("time_limit", "interrupt") or None. to_host: copy the state to the host first (only
-    when it is saved: a copy every step would stall the device). window: recorded with the save."""
+    must stop ("time_limit", "step_limit", "interrupt") or None. to_host: copy the state to the
+    host first (only when it is saved: a copy every step would stall the device). window: recorded
+    with the save. stop_at_step > 0: stop at that step (a benchmark's slice of a full schedule)."""
     import time
 
     import jax
     import orbax.checkpoint as ocp
     out_of_time = time_limit_s > 0 and time.perf_counter() - t_start > time_limit_s
-    if done % every == 0 or done == total or out_of_time or interrupted:
+    at_limit = 0 < stop_at_step <= done < total
+    if done % every == 0 or done == total or out_of_time or at_limit or interrupted:
         if window is not None:      # before the save: a checkpoint never lacks its window
             window.save(done, set(mngr.all_steps()) | {done})
         mngr.save(done, args=ocp.args.StandardSave(jax.device_get(state) if to_host else state), force=True)
-    return "time_limit" if out_of_time else "interrupt" if interrupted else None
+    return ("time_limit" if out_of_time else "step_limit" if at_limit else "interrupt" if interrupted
+            else None)
