@@ -2,9 +2,9 @@
 # v2 with and without L_kin, trained concurrently on the GPU, evaluated (results record
 # $OUT/encoder_v2.json), exported to $OUT and into the package on the device.
 ARGS="--no-progress --config.time_limit_s=${ENC_TL:-300}"
-XLA_PYTHON_CLIENT_MEM_FRACTION=0.4 python3 -m mango_jax pretrain train --workdir runs/pretrain $ARGS > $L/train_kin.log 2>&1 &
+XLA_PYTHON_CLIENT_MEM_FRACTION=0.3 python3 -m mango_jax pretrain train --workdir runs/pretrain $ARGS > $L/train_kin.log 2>&1 &
 p1=$!
-XLA_PYTHON_CLIENT_MEM_FRACTION=0.4 python3 -m mango_jax pretrain train --workdir runs/pretrain_nokin --config.no_kin=true $ARGS > $L/train_nokin.log 2>&1 &
+XLA_PYTHON_CLIENT_MEM_FRACTION=0.3 python3 -m mango_jax pretrain train --workdir runs/pretrain_nokin --config.no_kin=true $ARGS > $L/train_nokin.log 2>&1 &
 p2=$!
 wait $p1; wait $p2
 echo "encoder train wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt

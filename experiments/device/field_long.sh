@@ -15,17 +15,22 @@
 # command reads them (write them under /tmp/side).
 set -uo pipefail
 t0=$(date +%s); END=${END:-580}
-if [ ! -d /tmp/site/mujoco ]; then
-  python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site .whl_slim/*.whl || exit 1
-fi
-export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
+source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 WD=/tmp/runs/field; ENC=/tmp/enc_v2; L=/tmp/logs; mkdir -p $L /tmp/runs
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee -a $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt
 trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
+# Side job: started first, once per machine, detached (it outlives the call while the machine is
+# held). GPU memory shares: side 0.2, PRE 0.5, encoders 0.3 each, field 0.6 (PRE, encoders and
+# field run one after another).
+if [ -n "${SIDE:-}" ] && ! pgrep -f "side_job" > /dev/null && [ ! -f /tmp/side/done ]; then
+  mkdir -p /tmp/side; echo "side: starting at $(( $(date +%s) - t0 )) s: $SIDE" | tee -a $OUT/device.txt
+  XLA_PYTHON_CLIENT_MEM_FRACTION=0.2 setsid nohup \
+    bash -c "exec -a side_job bash -c '$SIDE && touch /tmp/side/done'" > /tmp/side/side.log 2>&1 < /dev/null &
+fi
+trap 'tar czf $OUT/logs.tgz -C /tmp logs; [ -d /tmp/side ] && tar czf $OUT/side.tgz -C /tmp side' EXIT
+
 # PRE="command": run first, once per machine, within END (e.g. a short benchmark).
 if [ -n "${PRE:-}" ] && [ ! -f /tmp/pre_done ]; then
-  timeout 150 bash -c "$PRE" > $L/pre.log 2>&1; echo "pre rc $? at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
+  XLA_PYTHON_CLIENT_MEM_FRACTION=0.5 timeout 150 bash -c "$PRE" > $L/pre.log 2>&1; echo "pre rc $? at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
   grep -v Warn $L/pre.log | tail -4; touch /tmp/pre_done
 fi
 running() { pgrep -f "mango_jax train --workdir $WD" > /dev/null; }
@@ -40,15 +45,6 @@ if [ "${ENCODER:-0}" = 1 ] && [ ! -f $ENC/robot_encoder.msgpack ]; then
 fi
 [ -f $ENC/robot_encoder.msgpack ] && cp $ENC/*.msgpack mango_jax/data/
 sha256sum mango_jax/data/robot_encoder.msgpack | tee -a $OUT/device.txt
-
-# Side job: started once per machine, detached (it outlives the call while the machine is held).
-if [ -n "${SIDE:-}" ] && ! pgrep -f "side_job" > /dev/null && [ ! -f /tmp/side/done ]; then
-  source experiments/device/assets_unpack.sh
-  mkdir -p /tmp/side; echo "side: starting at $(( $(date +%s) - t0 )) s: $SIDE" | tee -a $OUT/device.txt
-  XLA_PYTHON_CLIENT_MEM_FRACTION=0.3 MANGO_ASSETS=$MANGO_ASSETS MANGO_CACHE=$MANGO_CACHE setsid nohup \
-    bash -c "exec -a side_job bash -c '$SIDE && touch /tmp/side/done'" > /tmp/side/side.log 2>&1 < /dev/null &
-fi
-trap 'tar czf $OUT/logs.tgz -C /tmp logs; [ -d /tmp/side ] && tar czf $OUT/side.tgz -C /tmp side' EXIT
 
 # 2. The field model: start (or resume from a carried checkpoint) unless it runs or has ended.
 if [ -d .field_ckpt ] && [ ! -d $WD/checkpoints ]; then mkdir -p $WD && cp -r .field_ckpt/. $WD/; fi

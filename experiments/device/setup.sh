@@ -5,4 +5,4 @@
 export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/tmp/jaxcache
 [ -d .devassets ] && source experiments/device/assets_unpack.sh
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
-git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax >> $OUT/device.txt; nproc >> $OUT/device.txt
+git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax | grep -v '^ D' >> $OUT/device.txt; nproc >> $OUT/device.txt
