@@ -229,7 +229,8 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     path = out.with_name(f"{out.stem}.{hand}.npz")
     st = _state(path, len(ids), key)
     st["rec_success"] = pk["rec_success"][ids]
-    extra = dict(device=f"{jax.devices()[0].device_kind if gpu else 'CPU'}, C on {a.threads} threads",
+    where = jax.devices()[0].device_kind if gpu else "CPU"
+    extra = dict(device=f"{where}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
     judges = [j for j in JUDGES if j in a.judges]
     left = lambda g: g[~np.all([st[f"done_{j}"][g] for j in judges], axis=0)]   # noqa: E731
@@ -266,7 +267,7 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
                     sc.mj_model.opt.disableflags = (flags | bit) if j == "mpr" else (flags & ~bit)
                 rs = sim.evaluate_many(scs, [q[g] for g in gs], backend="c", nthread=a.threads)
             st["seconds"][JUDGES.index(j)] += time.perf_counter() - t
-            st[f"device_{j}"] = np.array(extra["device"] if j == "mjx" else f"C on {a.threads} threads")
+            st[f"device_{j}"] = np.array(f"MJX on {where}" if j == "mjx" else f"C on {a.threads} threads")
             for g, r in zip(gs, rs):
                 st[f"success_{j}"][g] = r.success
                 st[f"disp_{j}"][g] = r.displacement
