@@ -20,7 +20,7 @@ grasps per compiled call; on a GPU one batch mixes every object of the hand,
     python experiments/sim_agreement_pool.py --hands barrett --n 16 --chunk 8 --out /tmp/pool.json
 
 Per hand ``<out>.<hand>.npz`` holds per-grasp success / displacement / diverged / contact count of
-the three judges over the hand's whole pool (``done`` marks those judged); it and the JSON are
+the three judges over the hand's whole pool (``done_<judge>`` marks those judged); it and the JSON are
 rewritten atomically after every block of objects (``--block``), so a killed or ``--time-limit`` run resumes. The JSON
 summarises the done grasps per hand and per source: successes and rates, the MJX - C rate
 difference in points, MJX-C and C-MPR agreement, the one-sided disagreements, and how many
@@ -138,11 +138,16 @@ def pack(path: Path, n: int, seed: int, hands: list[str]) -> None:
 
 # ----------------------------------------------------------------------------- judge
 
+def _done(st: dict, judges=JUDGES) -> np.ndarray:
+    """[n] bool: the grasps every one of ``judges`` has judged."""
+    return np.all([st[f"done_{j}"] for j in judges], axis=0)
+
+
 def _block(st: dict, m: np.ndarray, success_dist: float) -> dict:
     """Summary of the grasps of mask m: each judge's rate over the grasps it has judged, each
     comparison over the grasps both judges have (a run with --judges fills some judges first)."""
     dj = {j: m & st[f"done_{j}"] for j in JUDGES}
-    n = int((m & st["done"]).sum())
+    n = int((m & _done(st)).sum())
     if not any(d.any() for d in dj.values()):
         return dict(n=0)
     s = {j: st[f"success_{j}"] == 1 for j in JUDGES}
@@ -177,7 +182,7 @@ def _block(st: dict, m: np.ndarray, success_dist: float) -> dict:
 
 
 def _summary(st: dict, sources: np.ndarray, cfg, extra: dict) -> dict:
-    allm = np.ones(len(st["done"]), bool)
+    allm = np.ones(len(st["penetration"]), bool)
     pen = np.nan_to_num(st["penetration"], nan=-1.0)
     out = dict(n_pool=len(allm), **extra, **_block(st, allm, cfg.success_dist),
                by_source={name: _block(st, sources == k, cfg.success_dist) for k, name in enumerate(SOURCES)},
@@ -197,12 +202,11 @@ def _state(path: Path, n: int, key: str) -> dict:
     """The per-grasp results of a hand's pool: resumed from path when it was made for this pool
     and setting, else empty."""
     if path.is_file():
-        z = load_npz(path, ("key", "done"))
+        z = load_npz(path, ("key",) + tuple(f"done_{j}" for j in JUDGES))
         if str(z["key"]) != key:
             raise SystemExit(f"{path} was judged on another pool or setting; remove it or pick another --out")
-        st = {k: v for k, v in z.items() if k not in ("pack_index", "source", "obj")}
-        return {f"done_{j}": st["done"].copy() for j in JUDGES} | st
-    st = dict(key=np.array(key), done=np.zeros(n, bool), penetration=np.full(n, np.nan, np.float32),
+        return {k: v for k, v in z.items() if k not in ("pack_index", "source", "obj")}
+    st = dict(key=np.array(key), penetration=np.full(n, np.nan, np.float32),
               seconds=np.zeros(len(JUDGES)))
     for j in JUDGES:
         st |= {f"success_{j}": np.full(n, -1, np.int8), f"disp_{j}": np.full(n, np.nan, np.float32),
@@ -233,9 +237,8 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     extra = dict(device=f"{where}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
     judges = [j for j in JUDGES if j in a.judges]
-    left = lambda g: g[~np.all([st[f"done_{j}"][g] for j in judges], axis=0)]   # noqa: E731
-    todo = [t for g in groups if len(t := left(g))]
-    print(f"{hand}: {int(sel.sum())} selected, {int(st['done'][sel].sum())} done by every judge, "
+    todo = [t for g in groups if len(t := g[~_done(st, judges)[g]])]
+    print(f"{hand}: {int(sel.sum())} selected, {int(_done(st)[sel].sum())} done by every judge, "
           f"{len(todo)} objects to go for {','.join(judges)}, MJX chunk {chunk} on {jax.default_backend()}",
           flush=True)
     # Blocks of --block objects (default: all), every asked judge on a block, then its results are
@@ -277,8 +280,6 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
                 if j == "c":
                     st["penetration"][g] = r.penetration
             counts[j] = sum(int(r.success.sum()) for r in rs)
-        for g in block:
-            st["done"][g] = np.all([st[f"done_{j}"][g] for j in JUDGES], axis=0)
         atomic_write(path, npz_bytes(**{k: v for k, v in st.items() if k != "rec_success"},
                                      pack_index=ids, source=src, obj=obj))
         res[hand] = _summary(st, src, cfg, extra)
@@ -287,7 +288,7 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
         n_blk = sum(len(g) for g in block)
         print(f"{hand} objects {bi + 1}-{bi + len(block)}/{len(todo)} ({names[0]}{', ...' if len(block) > 1 else ''}; "
               f"{n_blk} grasps): " + " ".join(f"{j} {c}" for j, c in counts.items())
-              + f"  {spent[-1]:.1f} s; done {int(st['done'][sel].sum())}/{int(sel.sum())}", flush=True)
+              + f"  {spent[-1]:.1f} s; done {int(_done(st)[sel].sum())}/{int(sel.sum())}", flush=True)
     return True
 
 
