@@ -37,7 +37,6 @@ import time
 import zlib
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from mango_jax import assets, dataset, sim
@@ -264,10 +263,8 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
             if j == "mjx":
                 rs = sim.evaluate_many(scs, [q[g] for g in gs], backend="mjx")
             else:
-                for sc in scs:     # C's other collider (MPR), as sim_collider_floor._judge
-                    flags = int(sc.mj_model.opt.disableflags)
-                    bit = int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
-                    sc.mj_model.opt.disableflags = (flags | bit) if j == "mpr" else (flags & ~bit)
+                for sc in scs:
+                    sim.set_c_collider(sc.mj_model, "mpr" if j == "mpr" else "native")
                 rs = sim.evaluate_many(scs, [q[g] for g in gs], backend="c", nthread=a.threads)
             st["seconds"][JUDGES.index(j)] += time.perf_counter() - t
             st[f"device_{j}"] = np.array(f"MJX on {where}" if j == "mjx" else f"C on {a.threads} threads")
@@ -292,6 +289,18 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     return True
 
 
+def start_from(src: Path, out: Path) -> list[Path]:
+    """Copy ``src``'s results named as ``out`` (its JSON and per-hand npz) beside ``out`` where absent."""
+    copied = []
+    for f in sorted(src.glob(f"{out.stem}.*")):
+        if f.suffix in (".json", ".npz") and not (dst := out.with_name(f.name)).exists():
+            out.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(dst, f.read_bytes())
+            copied.append(dst)
+    print(f"start-from {src}: copied {len(copied)} files", flush=True)
+    return copied
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--pack", type=Path, default=None, help="pick the pool and write it here, then stop")
@@ -312,6 +321,9 @@ def main(argv=None) -> int:
     p.add_argument("--time-limit", type=float, default=None, help="seconds: start no object that "
                    "would end past it by the mean object time so far (the first one always runs)")
     p.add_argument("--out", type=Path, default=RESULTS / "sim_agreement_pool.json")
+    p.add_argument("--start-from", type=Path, default=None, help="a folder with earlier results of "
+                   "the same name (e.g. experiments/results): copied to --out's folder where absent there, "
+                   "so judges run elsewhere are kept (the committed C halves, when MJX runs on a GPU)")
     a = p.parse_args(argv)
     if bad := set(a.judges) - set(JUDGES):
         raise SystemExit(f"--judges: unknown {sorted(bad)}; choose from {', '.join(JUDGES)}")
@@ -321,6 +333,8 @@ def main(argv=None) -> int:
         return 0
     t0 = time.perf_counter()
     pk = dict(np.load(a.grasps))
+    if a.start_from:
+        start_from(a.start_from, a.out)
     res = json.loads(a.out.read_text()) if a.out.is_file() else {}
     packed = [str(h) for h in pk["hands"]]
     hands = a.hands.split(",") if a.hands else packed

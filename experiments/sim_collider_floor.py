@@ -14,7 +14,6 @@ import json
 import os
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from mango_jax import sim
@@ -53,8 +52,7 @@ def _judge(hand, obj, q, over, fn, mpr=False):
     sc = sim.make_scene(hand, obj, dataclasses.replace(sim.SimConfig(), **over))
     if fn:
         fn(sc.mj_model)
-    if mpr:
-        sc.mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+    sim.set_c_collider(sc.mj_model, "mpr" if mpr else "native")
     return sc, sim.evaluate(sc, None, q, backend="c")
 
 

@@ -263,3 +263,15 @@ def test_shape_variants_get_their_own_padded_shape():
     # a config change outside the data fields is not a data variant
     assert mjx_batch.compile_config(dataclasses.replace(sim.SimConfig(), iterations=10)) != \
         mjx_batch.compile_config(sim.SimConfig())
+
+
+def test_c_collider_switch_changes_only_the_ccd_flag():
+    sc = sim.make_scene(HAND, OBJ_SHAPES)
+    nominal = sim.make_scene(HAND, OBJ_SHAPES).mj_model
+    sim.set_c_collider(sc.mj_model, "mpr")
+    assert _model_diff(nominal, sc.mj_model) == {"opt.disableflags"}
+    assert sc.mj_model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+    sim.set_c_collider(sc.mj_model, "native")
+    assert _model_diff(nominal, sc.mj_model) == set()
+    with pytest.raises(ValueError, match="collider 'gjk'"):
+        sim.set_c_collider(sc.mj_model, "gjk")

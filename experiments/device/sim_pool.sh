@@ -8,7 +8,7 @@
 set -uo pipefail
 source experiments/device/setup.sh
 t0=$(date +%s)
-cp experiments/results/sim_agreement_pool.*.npz experiments/results/sim_agreement_pool.json $OUT/ 2>/dev/null
 timeout ${TL:-400} python3 experiments/sim_agreement_pool.py --out $OUT/sim_agreement_pool.json --threads $(nproc) \
+  --start-from experiments/results \
   --judges ${JUDGES:-mjx} --time-limit $(( ${TL:-400} - 20 )) 2>&1 | grep -v Warn | tee $OUT/pool.log | tail -8
 echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt

@@ -50,11 +50,12 @@ from mango_jax.sim.judge import (default_backend, evaluate, evaluate_many, mjx_c
                                  rollout_trajectory)
 from mango_jax.sim.render import render_poses, render_strip
 from mango_jax.sim.robust import RobustResult, evaluate_robust, variant_scene
-from mango_jax.sim.scene import HAND_COLLISIONS, Scene, make_scene, object_hulls, scene_model
+from mango_jax.sim.scene import (C_COLLIDERS, HAND_COLLISIONS, Scene, make_scene, object_hulls, scene_model,
+                                 set_c_collider)
 from mango_jax.sim.variants import ROBUST_VARIANTS, Variant
 
-__all__ = ["CONTROL_SPEC", "HAND_COLLISIONS", "OBJECT_BODY", "OBJECT_CONAFFINITY", "OBJECT_CONTYPE",
+__all__ = ["CONTROL_SPEC", "C_COLLIDERS", "HAND_COLLISIONS", "OBJECT_BODY", "OBJECT_CONAFFINITY", "OBJECT_CONTYPE",
            "PROTOCOL_VERSION", "PUSH_DIRS", "ROBUST_VARIANTS", "RobustResult", "STATE_SPEC", "Scene",
            "SimConfig", "SimResult", "Variant", "closing_directions", "default_backend", "evaluate",
            "evaluate_many", "evaluate_robust", "initial_state", "make_scene", "mjx_compile_count", "object_hulls",
-           "render_poses", "render_strip", "rollout_trajectory", "scene_model", "variant_scene"]
+           "render_poses", "render_strip", "rollout_trajectory", "scene_model", "set_c_collider", "variant_scene"]

@@ -71,6 +71,18 @@ def _enum(kind, prefix, name):
 
 
 HAND_COLLISIONS = ("primitives", "hulls")
+# MuJoCo C's two convex colliders: its native one (the default) and the older MPR one; a second
+# reasonable C setting, used as the floor any two judges' agreement is measured against.
+C_COLLIDERS = ("native", "mpr")
+
+
+def set_c_collider(mj_model: mujoco.MjModel, collider: str) -> None:
+    """Switch ``mj_model`` (in place) to one of :data:`C_COLLIDERS` (``mjDSBL_NATIVECCD``)."""
+    if collider not in C_COLLIDERS:
+        raise ValueError(f"collider {collider!r}: choose one of {C_COLLIDERS}")
+    bit = int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+    flags = int(mj_model.opt.disableflags)
+    mj_model.opt.disableflags = (flags | bit) if collider == "mpr" else (flags & ~bit)
 
 
 def object_hulls(obj, decomposition=None) -> list:
