@@ -182,6 +182,16 @@ def test_robust_rounds_label_count_and_keep_robust_grasps_first(tmp_path):
     np.testing.assert_array_equal(src > 0, ok)                  # every success labelled, only they
     assert (src == 2).sum() == 7 and not lab["robust"][~ok].any()
     np.testing.assert_array_equal(lab["robust"], committed_labels)   # copied and judged alike
+    # per variant, only for the grasps judged now: the cascade runs a grasp until its first failure
+    from mango_jax.dataset.robust import JUDGE_ORDER
+    ev, sv, judged_now = lab["evaluated"], lab["success"], src == 2
+    assert list(lab["variants"]) == list(JUDGE_ORDER) and not ev[:, ~judged_now].any()
+    assert ev[0, judged_now].all() and not (sv & ~ev).any()
+    np.testing.assert_array_equal(lab["robust"][judged_now], sv[:, judged_now].all(0))
+    for i in np.flatnonzero(judged_now):
+        ran = int(ev[:, i].sum())
+        assert ev[:ran, i].all() and (sv[:ran - 1, i].all() and (ran == len(ev) or not sv[ran - 1, i]))
+    assert np.isfinite(lab["displacement"][ev]).all() and np.isnan(lab["displacement"][~ev]).all()
     new = np.load(out / hand / f"{obj}.npz")
     committed = np.load(GRASPS_DIR / hand / f"{obj}.npz")
     np.testing.assert_array_equal(new["q"], committed["q"])     # re-kept as the committed pair

@@ -208,13 +208,22 @@ def label_round(z: dict, out: Path, hand, obj: str, pair_file: Path | None = Non
                     robust[i], source[i] = stored[key], 1
     todo = np.nonzero(nominal & (source == 0))[0]
     t0 = time.perf_counter()
+    # per variant, for the grasps judged now: which ran (the cascade stops at a grasp's first
+    # failure), success and object displacement (m), so attribution can use round files too
+    V = len(variants)
+    evaluated, success = np.zeros((V, n), bool), np.zeros((V, n), bool)
+    displacement = np.full((V, n), np.nan, np.float32)
     if len(todo):
         r = sim.evaluate_robust(hand, obj, np.asarray(z["q"], np.float32)[todo], backend="c",
                                 variants=variants, nthread=nthread, prune="cascade")
         robust[todo], source[todo] = r.robust, 2
+        evaluated[:, todo], success[:, todo] = r.evaluated, r.success
+        displacement[:, todo] = np.where(r.evaluated, np.stack([x.displacement for x in r.results]), np.nan)
     with atomic_path(out) as tmp:
         np.savez_compressed(tmp, setting=np.array(sig), q_digest=np.array(digest), robust=robust,
-                            source=source, seconds=np.array(time.perf_counter() - t0))
+                            source=source, seconds=np.array(time.perf_counter() - t0),
+                            variants=np.array([v.name for v in variants]), evaluated=evaluated,
+                            success=success, displacement=displacement)
     return robust
 
 
