@@ -24,8 +24,29 @@ They are reachable as attributes, as are the former top-level modules under thei
 point to their new homes.
 """
 import importlib
+import os
 
 __version__ = "0.1.0"
+
+# XLA's CPU runtime can wedge in its multi-threaded Eigen pool on long vmapped programs: seen
+# twice here in MJX rollouts on the CPU (every thread idle, the caller blocked on the result; an
+# upstream report found the same cure). Single-threaded Eigen cost about 2% on this project's CPU
+# work and gave identical results (experiments/results/cpu_hang.md). The flag touches only the CPU
+# backend and takes effect only if JAX has not started its backend yet. Opt out:
+# MANGO_JAX_EIGEN_THREADS=1, or set --xla_cpu_multi_thread_eigen in XLA_FLAGS yourself.
+EIGEN_FLAG = "--xla_cpu_multi_thread_eigen=false"
+
+
+def _xla_flags(env) -> str | None:
+    """XLA_FLAGS with :data:`EIGEN_FLAG` added, or None where it is to be left as it is."""
+    flags = env.get("XLA_FLAGS", "")
+    if env.get("MANGO_JAX_EIGEN_THREADS") == "1" or "--xla_cpu_multi_thread_eigen" in flags:
+        return None
+    return f"{flags} {EIGEN_FLAG}".strip()
+
+
+if (_flags := _xla_flags(os.environ)) is not None:
+    os.environ["XLA_FLAGS"] = _flags
 
 # attribute -> module (relative to the package): the stages, and old module names -> new homes
 _MODULES = {name: name for name in ("assets", "hands", "objects", "gaussians", "sim", "optim",

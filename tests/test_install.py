@@ -93,3 +93,29 @@ def test_installed_demo_writes_only_under_its_output_root(installed, tmp_path):
     assert _tree(site) == site_before
     changed = {k for k, v in _tree(REPO).items() if repo_before.get(k) != v}
     assert not changed, sorted(changed)[:10]
+
+
+@pytest.mark.parametrize("env, want", [
+    ({}, "--xla_cpu_multi_thread_eigen=false"),
+    ({"XLA_FLAGS": "--xla_force_host_platform_device_count=2"},
+     "--xla_force_host_platform_device_count=2 --xla_cpu_multi_thread_eigen=false"),
+    ({"XLA_FLAGS": "--xla_cpu_multi_thread_eigen=true"}, None),     # the user's own choice stays
+    ({"MANGO_JAX_EIGEN_THREADS": "1"}, None),                       # opted out
+])
+def test_cpu_eigen_guard_adds_its_flag_only_where_asked(env, want):
+    import mango_jax
+    assert mango_jax._xla_flags(env) == want
+
+
+def test_cpu_eigen_guard_is_accepted_by_the_installed_xla_and_keeps_other_flags():
+    """Importing the package sets the flag before JAX starts; this jaxlib accepts it (an unknown
+    flag aborts the process) and the user's flags still act (two host devices)."""
+    code = ("import os, mango_jax, jax; print(jax.device_count(), float(jax.numpy.ones(3).sum())); "
+            "print(os.environ['XLA_FLAGS'])")
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    env.pop("MANGO_JAX_EIGEN_THREADS", None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    lines = out.stdout.split("\n")
+    assert lines[0] == "2 3.0"
+    assert lines[1] == "--xla_force_host_platform_device_count=2 --xla_cpu_multi_thread_eigen=false"
