@@ -48,11 +48,11 @@ VARIANTS = {
 }
 
 
-def _judge(hand, obj, q, over, fn, mpr=False):
+def _judge(hand, obj, q, over, fn, collider="native"):
     sc = sim.make_scene(hand, obj, dataclasses.replace(sim.SimConfig(), **over))
     if fn:
         fn(sc.mj_model)
-    sim.set_c_collider(sc.mj_model, "mpr" if mpr else "native")
+    sim.set_c_collider(sc.mj_model, collider)
     return sc, sim.evaluate(sc, None, q, backend="c")
 
 
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
         for name in a.variants.split(","):
             over, fn = VARIANTS[name]
             sc, nat = _judge(hand, obj, q, over, fn)
-            _, mpr = _judge(hand, obj, q, over, fn, mpr=True)
+            _, mpr = _judge(hand, obj, q, over, fn, collider="mpr")
             row = dict(n=len(q), native=int(nat.success.sum()), mpr=int(mpr.success.sum()),
                        agree=int((nat.success == mpr.success).sum()),
                        marginal=int((np.abs(nat.displacement - sc.cfg.success_dist) < 0.008).sum()))

@@ -7,7 +7,9 @@ export PYTHONPATH=/tmp/site:$PWD PYTHONUNBUFFERED=1 JAX_COMPILATION_CACHE_DIR=/t
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee $OUT/device.txt
 git rev-parse HEAD >> $OUT/device.txt 2>/dev/null; git status --short mango_jax | grep -v '^ D' >> $OUT/device.txt; nproc >> $OUT/device.txt
 # `import mango_jax` adds --xla_cpu_multi_thread_eigen=false (results/cpu_hang.md); an XLA that did
-# not know the flag would abort every process, so keep the guard only where this jaxlib accepts it.
-XLA_FLAGS=--xla_cpu_multi_thread_eigen=false JAX_PLATFORMS=cpu python3 -c "import jax; jax.numpy.ones(1).block_until_ready()" \
-  > /dev/null 2>&1 || export MANGO_JAX_EIGEN_THREADS=1
+# not know the flag would abort every process, so keep the guard only where this jaxlib accepts it
+# (probed once per machine; the answer is kept in /tmp/eigen_guard).
+[ -f /tmp/eigen_guard ] || { XLA_FLAGS=--xla_cpu_multi_thread_eigen=false JAX_PLATFORMS=cpu python3 -c \
+  "import jax; jax.numpy.ones(1).block_until_ready()" > /dev/null 2>&1 && echo on || echo off; } > /tmp/eigen_guard
+[ "$(cat /tmp/eigen_guard)" = off ] && export MANGO_JAX_EIGEN_THREADS=1
 echo "cpu eigen guard: $([ "${MANGO_JAX_EIGEN_THREADS:-}" = 1 ] && echo off || echo on)" | tee -a $OUT/device.txt
