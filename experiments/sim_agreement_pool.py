@@ -41,6 +41,7 @@ import numpy as np
 
 from mango_jax import assets, dataset, sim
 from mango_jax.assets.fileio import atomic_write
+from mango_jax.sim import mjx_batch
 from mango_jax.dataset.candidates import load_npz, npz_bytes
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -233,6 +234,9 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     st = _state(path, len(ids), key)
     st["rec_success"] = pk["rec_success"][ids]
     where = jax.devices()[0].device_kind if gpu else "CPU"
+    # the chunk MJX runs at (sim caps it on the CPU where jaxlib would split its LAPACK calls)
+    nv = sim.make_scene(hand, str(pk["objects"][obj[0]]), cfg).mj_model.nv
+    chunk = mjx_batch._chunk(cfg, nv, chunk)
     extra = dict(device=f"{where}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
     judges = [j for j in JUDGES if j in a.judges]

@@ -28,12 +28,12 @@ import os
 
 __version__ = "0.1.0"
 
-# XLA's CPU runtime can wedge in its multi-threaded Eigen pool on long vmapped programs: seen
-# twice here in MJX rollouts on the CPU (every thread idle, the caller blocked on the result; an
-# upstream report found the same cure). Single-threaded Eigen cost about 2% on this project's CPU
-# work and gave identical results (experiments/results/cpu_hang.md). The flag touches only the CPU
-# backend and takes effect only if JAX has not started its backend yet. Opt out:
-# MANGO_JAX_EIGEN_THREADS=1, or set --xla_cpu_multi_thread_eigen in XLA_FLAGS yourself.
+# XLA's CPU runtime can wedge in its multi-threaded Eigen pool on long vmapped programs (an upstream
+# report; here MJX rollouts hung three times on the CPU, at least the last one by jaxlib 0.10's
+# LAPACK kernels, which sim.mjx_batch keeps from splitting: experiments/results/cpu_hang.md).
+# Single-threaded Eigen cost about 2% on this project's CPU work and gave identical results. The
+# flag touches only the CPU backend and takes effect only if JAX has not started its backend yet.
+# Opt out: MANGO_JAX_EIGEN_THREADS=1, or set --xla_cpu_multi_thread_eigen in XLA_FLAGS yourself.
 EIGEN_FLAG = "--xla_cpu_multi_thread_eigen=false"
 
 

@@ -95,6 +95,54 @@ def test_installed_demo_writes_only_under_its_output_root(installed, tmp_path):
     assert not changed, sorted(changed)[:10]
 
 
+# Eight independent batched Cholesky factorisations (B x n x n) per step of a jitted loop, the
+# kind of program MJX's rollout is (its Newton step and mass matrix), run with XLA's pool of two.
+_LAPACK = """
+import sys, jax, jax.numpy as jnp, numpy as np
+B, n = int(sys.argv[1]), int(sys.argv[2])
+def body(i, c):
+    return tuple(y + 1e-6 * jnp.linalg.cholesky(y) for y in c)
+r = np.random.default_rng(0).normal(size=(B, n, n)).astype(np.float32)
+a = jnp.asarray(r @ r.transpose(0, 2, 1) + n * np.eye(n, dtype=np.float32))
+f = jax.jit(lambda a: jax.lax.fori_loop(0, 20, body, tuple(a * (j + 1) for j in range(8))))
+for _ in range(50):
+    np.asarray(f(a)[0])
+print("done")
+"""
+
+
+def _run_lapack(B, n, timeout):
+    """The program's output with XLA's CPU pool of two, or "hung" after timeout s."""
+    env = dict(os.environ, JAX_PLATFORMS="cpu", NPROC="2")
+    try:
+        r = subprocess.run([sys.executable, "-c", _LAPACK, str(B), str(n)], env=env,
+                           capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return "hung"
+    return r.stdout.strip() if r.returncode == 0 else r.stderr[-2000:]
+
+
+def test_mjx_cpu_chunk_keeps_lapack_from_splitting():
+    """At the chunk the MJX path uses on this CPU for the real hands' scenes, the batched Cholesky
+    runs inline and the program finishes; where this jaxlib splits LAPACK batches, a batch of 64
+    (split in two) hangs: the hang the cap is for (10 of 10 runs on the 2-core dev machine, and
+    5 of 5 at the cap finished)."""
+    from mango_jax import sim
+    from mango_jax.sim import mjx_batch
+    cfg = sim.SimConfig(chunk=1024)
+    nvs = {h: sim.make_scene(h, "contactdb+cube_medium", cfg).mj_model.nv
+           for h in ("barrett", "allegro", "shadowhand", "sharpawave")}
+    chunks = {h: mjx_batch._chunk(cfg, nv, 4096) for h, nv in nvs.items()}
+    if not mjx_batch.lapack_splits():
+        assert chunks == {h: 1024 for h in nvs}
+        pytest.skip("this jaxlib runs batched LAPACK inline: no cap, no hang to show")
+    for h, nv in nvs.items():
+        assert chunks[h] * (nv ** 3 // 3) < mjx_batch.LAPACK_MIN_WORK <= (chunks[h] + 1) * (nv ** 3 // 3), h
+    nv = nvs["shadowhand"]                       # the largest nv: the smallest cap (12)
+    assert _run_lapack(chunks["shadowhand"], nv, 300) == "done"
+    assert _run_lapack(64, nv, 30) == "hung"
+
+
 @pytest.mark.parametrize("env, want", [
     ({}, "--xla_cpu_multi_thread_eigen=false"),
     ({"XLA_FLAGS": "--xla_force_host_platform_device_count=2"},

@@ -68,7 +68,8 @@ class SimConfig:
     max_geom_pairs: int = -1           # MJX broad-phase budget of geom pairs; -1: all
     n_surface_points: int = 512        # object samples that decide closing directions
     diverge_speed: float = 1e3         # any |qvel| above this (m/s, rad/s) = diverged
-    chunk: int = 1024                  # grasps per compiled MJX call (memory bound)
+    chunk: int = 1024                  # grasps per compiled MJX call (memory bound; capped on the
+                                       # CPU where jaxlib would split LAPACK: mjx_batch._chunk)
     c_chunk: int = 64                  # grasps per mujoco.rollout call
 
     @property
