@@ -235,8 +235,9 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     st["rec_success"] = pk["rec_success"][ids]
     where = jax.devices()[0].device_kind if gpu else "CPU"
     # the chunk MJX runs at (sim caps it on the CPU where jaxlib would split its LAPACK calls)
-    nv = sim.make_scene(hand, str(pk["objects"][obj[0]]), cfg).mj_model.nv
-    chunk = mjx_batch._chunk(cfg, nv, chunk)
+    if "mjx" in a.judges:
+        mx = sim.make_scene(hand, str(pk["objects"][obj[0]]), cfg).mjx_model
+        chunk = mjx_batch._chunk(cfg, mx, chunk)
     extra = dict(device=f"{where}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
     judges = [j for j in JUDGES if j in a.judges]

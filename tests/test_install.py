@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
@@ -96,7 +97,8 @@ def test_installed_demo_writes_only_under_its_output_root(installed, tmp_path):
 
 
 # Eight independent batched Cholesky factorisations (B x n x n) per step of a jitted loop, the
-# kind of program MJX's rollout is (its Newton step and mass matrix), run with XLA's pool of two.
+# kind of program MJX's rollout is (its Newton step and mass matrix), run 50 times with XLA's
+# pool of two; it prints a line after every call.
 _LAPACK = """
 import sys, jax, jax.numpy as jnp, numpy as np
 B, n = int(sys.argv[1]), int(sys.argv[2])
@@ -107,40 +109,57 @@ a = jnp.asarray(r @ r.transpose(0, 2, 1) + n * np.eye(n, dtype=np.float32))
 f = jax.jit(lambda a: jax.lax.fori_loop(0, 20, body, tuple(a * (j + 1) for j in range(8))))
 for _ in range(50):
     np.asarray(f(a)[0])
-print("done")
+    print("call", flush=True)
 """
 
 
-def _run_lapack(B, n, timeout):
-    """The program's output with XLA's CPU pool of two, or "hung" after timeout s."""
+def _lapack_calls(B, n, timeout) -> tuple[int, bool]:
+    """(calls finished, whether the program ended) with XLA's CPU pool of two, within timeout s."""
     env = dict(os.environ, JAX_PLATFORMS="cpu", NPROC="2")
     try:
         r = subprocess.run([sys.executable, "-c", _LAPACK, str(B), str(n)], env=env,
                            capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return "hung"
-    return r.stdout.strip() if r.returncode == 0 else r.stderr[-2000:]
+        assert r.returncode == 0, r.stderr[-2000:]
+        return r.stdout.count("call"), True
+    except subprocess.TimeoutExpired as e:
+        out = e.stdout.decode() if isinstance(e.stdout, bytes) else (e.stdout or "")
+        return out.count("call"), False
 
 
-def test_mjx_cpu_chunk_keeps_lapack_from_splitting():
-    """At the chunk the MJX path uses on this CPU for the real hands' scenes, the batched Cholesky
-    runs inline and the program finishes; where this jaxlib splits LAPACK batches, a batch of 64
-    (split in two) hangs: the hang the cap is for (10 of 10 runs on the 2-core dev machine, and
-    5 of 5 at the cap finished)."""
+def test_mjx_cpu_chunk_keeps_lapack_from_splitting(monkeypatch):
+    """The MJX path's chunk on this CPU, for the real hands' scenes, keeps the batched Cholesky
+    under jaxlib's split line: the program above at shadowhand's nv and cap runs its 50 calls
+    (3-4 s here), while a batch of 64 stops after a call or two on a jaxlib that splits (10 of 10
+    runs on the 2-core dev machine) and runs through on one that does not."""
     from mango_jax import sim
     from mango_jax.sim import mjx_batch
     cfg = sim.SimConfig(chunk=1024)
-    nvs = {h: sim.make_scene(h, "contactdb+cube_medium", cfg).mj_model.nv
-           for h in ("barrett", "allegro", "shadowhand", "sharpawave")}
-    chunks = {h: mjx_batch._chunk(cfg, nv, 4096) for h, nv in nvs.items()}
-    if not mjx_batch.lapack_splits():
-        assert chunks == {h: 1024 for h in nvs}
-        pytest.skip("this jaxlib runs batched LAPACK inline: no cap, no hang to show")
+    splits = mjx_batch.lapack_splits("cpu")
+    seen = {}
+
+    def record(B, chunk, arrays, call):           # the chunk sim.evaluate runs at, not the rollout
+        seen["chunk"] = chunk
+        raise StopIteration
+
+    monkeypatch.setattr(mjx_batch, "_chunks", record)
+    nvs, chunks = {}, {}
+    for h in ("barrett", "allegro", "shadowhand", "sharpawave"):
+        sc = sim.make_scene(h, "contactdb+cube_medium", cfg)
+        nvs[h] = sc.mj_model.nv
+        q = np.repeat(0.5 * (np.asarray(sc.hand.q_lower) + np.asarray(sc.hand.q_upper))[None], 128, 0)
+        with pytest.raises(StopIteration):
+            sim.evaluate(sc, None, q, backend="mjx")
+        chunks[h] = seen["chunk"]
+    if not splits:
+        assert chunks == {h: 128 for h in nvs}
     for h, nv in nvs.items():
-        assert chunks[h] * (nv ** 3 // 3) < mjx_batch.LAPACK_MIN_WORK <= (chunks[h] + 1) * (nv ** 3 // 3), h
-    nv = nvs["shadowhand"]                       # the largest nv: the smallest cap (12)
-    assert _run_lapack(chunks["shadowhand"], nv, 300) == "done"
-    assert _run_lapack(64, nv, 30) == "hung"
+        if splits:
+            assert chunks[h] * (nv ** 3 // 3) < mjx_batch.LAPACK_MIN_WORK <= (chunks[h] + 1) * (nv ** 3 // 3), h
+    nv = nvs["shadowhand"]                            # the largest nv: the smallest cap (12)
+    if splits:
+        assert _lapack_calls(chunks["shadowhand"], nv, 300) == (50, True)
+    calls, ended = _lapack_calls(64, nv, 30)
+    assert (calls, ended) == (50, True) if not splits else (calls <= 2 and not ended), (calls, ended)
 
 
 @pytest.mark.parametrize("env, want", [

@@ -286,20 +286,26 @@ def _push_force(scene, dt):
 
 # jaxlib 0.10.0-0.11.0 splits a batched LAPACK call over XLA's CPU thread pool once the batch holds
 # LAPACK_MIN_WORK FLOP, and waits for the pieces on the pool it runs on itself: when every pool
-# thread is inside such a call at once, nothing runs the pieces and the process hangs (seen three
-# times in MJX rollouts on 2 cores; experiments/results/cpu_hang.md). MJX's LAPACK calls are its
-# nv x nv Cholesky factorisations (nv^3 / 3 FLOP by jaxlib's count) and solves (nv^2), batched over
-# the chunk, so on the CPU the chunk is capped below that line and they run inline.
+# thread is inside such a call at once, nothing runs the pieces and the process hangs (an MJX
+# rollout on 2 cores, experiments/results/cpu_hang.md). MJX's LAPACK calls are its nv x nv Cholesky
+# factorisations (nv^3 / 3 FLOP by jaxlib's count) and solves (nv^2), batched over the chunk, so on
+# the CPU the chunk is capped below that line and they run inline.
 LAPACK_FAN_OUT = ((0, 10, 0), (0, 11, 1))     # jaxlib versions [from, to) that split
 LAPACK_MIN_WORK = 200_000                     # jaxlib's kMinWorkPerTask (lapack_kernels.cc)
 
 
 @functools.cache
-def lapack_splits() -> bool:
-    """Whether this process's jaxlib splits batched LAPACK calls on the CPU (see above)."""
+def _jaxlib_splits() -> bool:
+    import re
+
     import jaxlib.version
-    v = tuple(int(p) for p in jaxlib.version.__version__.split(".")[:3])
-    return LAPACK_FAN_OUT[0] <= v < LAPACK_FAN_OUT[1] and jax.default_backend() == "cpu"
+    v = tuple(int(p) for p in re.findall(r"\d+", jaxlib.version.__version__)[:3])
+    return LAPACK_FAN_OUT[0] <= v < LAPACK_FAN_OUT[1]
+
+
+def lapack_splits(platform: str) -> bool:
+    """Whether batched LAPACK calls on ``platform`` (a device's platform) split (see above)."""
+    return platform == "cpu" and _jaxlib_splits()
 
 
 def lapack_inline_chunk(chunk: int, nv: int) -> int:
@@ -308,9 +314,11 @@ def lapack_inline_chunk(chunk: int, nv: int) -> int:
     return max(1, min(chunk, (LAPACK_MIN_WORK - 1) // max(nv ** 3 // 3, nv * nv)))
 
 
-def _chunk(cfg: SimConfig, nv: int, B: int) -> int:
-    """Grasps per compiled call: ``cfg.chunk``, at most B, capped where LAPACK would split."""
-    chunk = lapack_inline_chunk(cfg.chunk, nv) if lapack_splits() else cfg.chunk
+def _chunk(cfg: SimConfig, mx, B: int) -> int:
+    """Grasps per compiled call for the MJX model ``mx``: ``cfg.chunk``, at most B, capped where
+    the model's device would split LAPACK calls."""
+    platform = next(iter(mx.qpos0.devices())).platform
+    chunk = lapack_inline_chunk(cfg.chunk, mx.nv) if lapack_splits(platform) else cfg.chunk
     return min(chunk, B)
 
 
@@ -337,7 +345,7 @@ def run(scene, qpos0, ctrl, qpen) -> dict:
     dt = mx.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
     force, n_steps = _push_force(scene, dt), jnp.asarray(cfg.close_steps, jnp.int32)
     call = functools.partial(rollout, mx, force, n_steps, **_static(scene))
-    return _chunks(len(qpos0), _chunk(cfg, mx.nv, len(qpos0)),
+    return _chunks(len(qpos0), _chunk(cfg, mx, len(qpos0)),
                    [np.asarray(x) for x in (qpos0, ctrl, qpen)],
                    lambda a, b, c: call(*(jnp.asarray(x, dt) for x in (a, b, c))))
 
@@ -383,7 +391,7 @@ def run_many(scenes, qpos0s, ctrls, qpens) -> list[dict]:
     arrays = [idx] + [np.concatenate([np.asarray(x) for x in xs]) for xs in (qpos0s, ctrls, qpens)]
     n_steps = jnp.asarray(s0.cfg.close_steps, jnp.int32)
     call = functools.partial(rollout_stacked, stacked, forces, **_static(s0))
-    raw = _chunks(len(idx), _chunk(s0.cfg, mxs[0].nv, len(idx)), arrays,
+    raw = _chunks(len(idx), _chunk(s0.cfg, mxs[0], len(idx)), arrays,
                   lambda i, a, b, c: call(jnp.asarray(i), n_steps, *(jnp.asarray(x, dt) for x in (a, b, c))))
     cuts = np.cumsum(sizes)[:-1]
     return [dict(zip(raw, parts)) for parts in zip(*(np.split(v, cuts) for v in raw.values()))]
