@@ -87,7 +87,7 @@ def main():
                 return jax.lax.scan(body, dx, None, length=a.steps)[0]
 
             batch = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (a.batch,) + x.shape), dx)
-            # GPU work: on a CPU with jaxlib 0.10, batches this large can hang (sim.mjx_batch._chunk)
+            # GPU work: on a CPU with jaxlib 0.10, batches this large can hang (sim.mjx_batch.chunk_size)
             f = jax.jit(jax.vmap(run))
             t0 = time.perf_counter()
             f(batch).qpos.block_until_ready()

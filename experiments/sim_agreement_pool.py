@@ -237,7 +237,7 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     # the chunk MJX runs at (sim caps it on the CPU where jaxlib would split its LAPACK calls)
     if "mjx" in a.judges:
         mx = sim.make_scene(hand, str(pk["objects"][obj[0]]), cfg).mjx_model
-        chunk = mjx_batch._chunk(cfg, mx, chunk)
+        chunk = mjx_batch.chunk_size(cfg, mx, chunk)
     extra = dict(device=f"{where}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
     judges = [j for j in JUDGES if j in a.judges]

@@ -69,7 +69,7 @@ class SimConfig:
     n_surface_points: int = 512        # object samples that decide closing directions
     diverge_speed: float = 1e3         # any |qvel| above this (m/s, rad/s) = diverged
     chunk: int = 1024                  # grasps per compiled MJX call (memory bound; capped on the
-                                       # CPU where jaxlib would split LAPACK: mjx_batch._chunk)
+                                       # CPU where jaxlib would split LAPACK: mjx_batch.chunk_size)
     c_chunk: int = 64                  # grasps per mujoco.rollout call
 
     @property

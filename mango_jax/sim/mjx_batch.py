@@ -314,7 +314,7 @@ def lapack_inline_chunk(chunk: int, nv: int) -> int:
     return max(1, min(chunk, (LAPACK_MIN_WORK - 1) // max(nv ** 3 // 3, nv * nv)))
 
 
-def _chunk(cfg: SimConfig, mx, B: int) -> int:
+def chunk_size(cfg: SimConfig, mx, B: int) -> int:
     """Grasps per compiled call for the MJX model ``mx``: ``cfg.chunk``, at most B, capped where
     the model's device would split LAPACK calls."""
     platform = next(iter(mx.qpos0.devices())).platform
@@ -345,7 +345,7 @@ def run(scene, qpos0, ctrl, qpen) -> dict:
     dt = mx.qpos0.dtype    # float32, or float64 under JAX_ENABLE_X64
     force, n_steps = _push_force(scene, dt), jnp.asarray(cfg.close_steps, jnp.int32)
     call = functools.partial(rollout, mx, force, n_steps, **_static(scene))
-    return _chunks(len(qpos0), _chunk(cfg, mx, len(qpos0)),
+    return _chunks(len(qpos0), chunk_size(cfg, mx, len(qpos0)),
                    [np.asarray(x) for x in (qpos0, ctrl, qpen)],
                    lambda a, b, c: call(*(jnp.asarray(x, dt) for x in (a, b, c))))
 
@@ -391,7 +391,7 @@ def run_many(scenes, qpos0s, ctrls, qpens) -> list[dict]:
     arrays = [idx] + [np.concatenate([np.asarray(x) for x in xs]) for xs in (qpos0s, ctrls, qpens)]
     n_steps = jnp.asarray(s0.cfg.close_steps, jnp.int32)
     call = functools.partial(rollout_stacked, stacked, forces, **_static(s0))
-    raw = _chunks(len(idx), _chunk(s0.cfg, mxs[0], len(idx)), arrays,
+    raw = _chunks(len(idx), chunk_size(s0.cfg, mxs[0], len(idx)), arrays,
                   lambda i, a, b, c: call(jnp.asarray(i), n_steps, *(jnp.asarray(x, dt) for x in (a, b, c))))
     cuts = np.cumsum(sizes)[:-1]
     return [dict(zip(raw, parts)) for parts in zip(*(np.split(v, cuts) for v in raw.values()))]
