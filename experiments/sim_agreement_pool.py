@@ -234,16 +234,12 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     st = _state(path, len(ids), key)
     st["rec_success"] = pk["rec_success"][ids]
     where = jax.devices()[0].device_kind if gpu else "CPU"
-    # the chunk MJX runs at (sim caps it on the CPU where jaxlib would split its LAPACK calls)
-    if "mjx" in a.judges:
-        mx = sim.make_scene(hand, str(pk["objects"][obj[0]]), cfg).mjx_model
-        chunk = mjx_batch.chunk_size(cfg, mx, chunk)
     extra = dict(device=f"{where}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
     judges = [j for j in JUDGES if j in a.judges]
     todo = [t for g in groups if len(t := g[~_done(st, judges)[g]])]
     print(f"{hand}: {int(sel.sum())} selected, {int(_done(st)[sel].sum())} done by every judge, "
-          f"{len(todo)} objects to go for {','.join(judges)}, MJX chunk {chunk} on {jax.default_backend()}",
+          f"{len(todo)} objects to go for {','.join(judges)}, MJX chunk {chunk} asked on {jax.default_backend()}",
           flush=True)
     # Blocks of --block objects (default: all), every asked judge on a block, then its results are
     # written; MJX batches mix a block's objects (sim.evaluate_many), so chunks stay full.
@@ -257,6 +253,8 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
         tg = time.perf_counter()
         names = [str(pk["objects"][obj[g[0]]]) for g in block]
         scenes = [sim.make_scene(hand, n, cfg) for n in names]
+        if "mjx" in judges:   # the chunk MJX runs at (capped on a CPU whose jaxlib splits LAPACK calls)
+            extra["mjx_chunk"] = mjx_batch.chunk_size(cfg, scenes[0].mjx_model, chunk)
         counts = {}
         for j in judges:
             part = [(sc, g[~st[f"done_{j}"][g]]) for sc, g in zip(scenes, block)]

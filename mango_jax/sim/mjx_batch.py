@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import re
 
 import jax
 import jax.numpy as jnp
@@ -296,8 +297,6 @@ LAPACK_MIN_WORK = 200_000                     # jaxlib's kMinWorkPerTask (lapack
 
 @functools.cache
 def _jaxlib_splits() -> bool:
-    import re
-
     import jaxlib.version
     v = tuple(int(p) for p in re.findall(r"\d+", jaxlib.version.__version__)[:3])
     return LAPACK_FAN_OUT[0] <= v < LAPACK_FAN_OUT[1]
