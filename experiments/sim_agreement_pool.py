@@ -23,7 +23,8 @@ Per hand ``<out>.<hand>.npz`` holds per-grasp success / displacement / diverged 
 the three judges over the hand's whole pool (``done_<judge>`` marks those judged); it and the JSON are
 rewritten atomically after every block of objects (``--block``), so a killed or ``--time-limit`` run resumes. The JSON
 summarises the done grasps per hand and per source: successes and rates, the MJX - C rate
-difference in points, MJX-C and C-MPR agreement, the one-sided disagreements, and how many
+difference in points, MJX-C and C-MPR agreement (C-MPR also on just the grasps MJX has judged,
+the floor MJX-C is held to), the one-sided disagreements, and how many
 disagreements are marginal (both displacements within 10 mm of the success threshold) or
 bifurcations (the rest).
 """
@@ -170,12 +171,16 @@ def _block(st: dict, m: np.ndarray, success_dist: float) -> dict:
         return round(float((s[a] == s[b])[w].mean()), 4) if w.any() else None
 
     both = dj["mjx"] & dj["c"]
+    all3 = both & dj["mpr"]     # the floor on the grasps MJX has judged (a partial MJX run)
+    floor = round(float((s["c"] == s["mpr"])[all3].mean()), 4) if all3.any() else None
     diff = (round(100 * float(s["mjx"][both].mean() - s["c"][both].mean()), 2) if both.any() else None)
     rec, known = st["rec_success"], (st["rec_success"] >= 0) & dj["c"]
     return dict(n=n, judged={j: int(dj[j].sum()) for j in JUDGES},
                 success={j: int(s[j][dj[j]].sum()) for j in JUDGES},
                 rate_pct={j: rate(s[j], dj[j]) for j in JUDGES},
+                rate_pct_where_mjx={j: rate(s[j], all3) for j in JUDGES},
                 rate_diff_points_mjx_c=diff, agree_mjx_c=agree("mjx", "c"), agree_c_mpr=agree("c", "mpr"),
+                agree_c_mpr_where_mjx=floor,
                 disagree_mjx_c=dis("mjx", "c"), disagree_c_mpr=dis("c", "mpr"),
                 diverged={j: int(st[f"diverged_{j}"][dj[j]].sum()) for j in JUDGES},
                 c_vs_recorded=dict(n=int(known.sum()), agree=int((rec[known] == s["c"][known]).sum())))
@@ -191,7 +196,7 @@ def _summary(st: dict, sources: np.ndarray, cfg, extra: dict) -> dict:
                                   for lo, hi in PEN_BINS_MM})
     if out["n"] and out["agree_mjx_c"] is not None:
         out["meets"] = dict(rate_within_2_points=abs(out["rate_diff_points_mjx_c"]) <= 2,
-                            agreement_at_least_c_mpr=out["agree_mjx_c"] >= out["agree_c_mpr"],
+                            agreement_at_least_c_mpr=out["agree_mjx_c"] >= out["agree_c_mpr_where_mjx"],
                             at_least_1000=out["n"] >= 1000)
     out["seconds"] = {j: round(float(v), 1) for j, v in zip(JUDGES, st["seconds"])}
     out["judged_on"] = {j: str(st[f"device_{j}"]) for j in JUDGES if f"device_{j}" in st}
@@ -236,6 +241,12 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     where = jax.devices()[0].device_kind if gpu else "CPU"
     extra = dict(device=f"{where}, C on {a.threads} threads",
                  mjx_chunk=chunk, override=json.loads(a.override))
+    if a.summarise:             # the JSON again from the per-hand file, judging nothing
+        if not path.is_file():
+            raise SystemExit(f"--summarise: {path} does not exist; judge the pool first")
+        res[hand] = _summary(st, src, cfg, {**extra, **{k: res.get(hand, {}).get(k, extra[k]) for k in extra}})
+        atomic_write(out, json.dumps(res, indent=1))
+        return True
     judges = [j for j in JUDGES if j in a.judges]
     todo = [t for g in groups if len(t := g[~_done(st, judges)[g]])]
     print(f"{hand}: {int(sel.sum())} selected, {int(_done(st)[sel].sum())} done by every judge, "
@@ -320,6 +331,8 @@ def main(argv=None) -> int:
     p.add_argument("--judges", default=",".join(JUDGES), type=lambda v: v.split(","),
                    help="judges to run now (c, mjx, mpr); the others' results are kept, so C can be "
                    "judged on a CPU and MJX later on a GPU into the same files")
+    p.add_argument("--summarise", action="store_true", help="rewrite --out's JSON from its per-hand "
+                   "files (e.g. after the summary changed), judging nothing")
     p.add_argument("--override", default="{}", help="JSON SimConfig fields for judging")
     p.add_argument("--time-limit", type=float, default=None, help="seconds: start no object that "
                    "would end past it by the mean object time so far (the first one always runs)")
@@ -347,8 +360,8 @@ def main(argv=None) -> int:
         if not judge_hand(pk, hand, a, res, a.out, t0):
             break
     for hand, r in res.items():
-        print(hand, json.dumps({k: r.get(k) for k in ("n", "rate_pct", "rate_diff_points_mjx_c",
-                                                       "agree_mjx_c", "agree_c_mpr", "meets")}))
+        print(hand, json.dumps({k: r.get(k) for k in ("n", "rate_pct_where_mjx", "rate_diff_points_mjx_c",
+                                                       "agree_mjx_c", "agree_c_mpr_where_mjx", "meets")}))
     print(f"wall {time.perf_counter() - t0:.0f} s", flush=True)
     return 0
 
