@@ -129,8 +129,9 @@ def _lapack_calls(B, n, timeout) -> tuple[int, bool]:
 def test_mjx_cpu_chunk_keeps_lapack_from_splitting(monkeypatch):
     """The MJX path's chunk on this CPU, for the real hands' scenes, keeps the batched Cholesky
     under jaxlib's split line: the program above at shadowhand's nv and cap runs its 50 calls
-    (3-4 s here), while a batch of 64 stops after a call or two on a jaxlib that splits (10 of 10
-    runs on the 2-core dev machine) and runs through on one that does not."""
+    (3-4 s here), while a batch of 64 hangs on a jaxlib that splits (10 of 10 runs on the 2-core
+    dev machine, after a call or two; in CI, sharing the cores, once after 7) and runs through on
+    one that does not."""
     from mango_jax import sim
     from mango_jax.sim import mjx_batch
     cfg = sim.SimConfig(chunk=1024)
@@ -159,7 +160,8 @@ def test_mjx_cpu_chunk_keeps_lapack_from_splitting(monkeypatch):
     if splits:
         assert _lapack_calls(chunks["shadowhand"], nv, 300) == (50, True)
     calls, ended = _lapack_calls(64, nv, 30)
-    assert (calls, ended) == (50, True) if not splits else (calls <= 2 and not ended), (calls, ended)
+    # hung: short of its 50 calls when the timeout came (how many it does first varies with load)
+    assert (calls, ended) == (50, True) if not splits else (calls < 50 and not ended), (calls, ended)
 
 
 @pytest.mark.parametrize("env, want", [
