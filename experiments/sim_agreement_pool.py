@@ -166,13 +166,12 @@ def _block(st: dict, m: np.ndarray, success_dist: float) -> dict:
                     **{f"{a}_holds_{b}_fails": int((s[a] & ~s[b] & w).sum()),
                        f"{b}_holds_{a}_fails": int((s[b] & ~s[a] & w).sum())})
 
-    def agree(a, b):
-        w = dj[a] & dj[b]
+    def agree(a, b, w=None):
+        w = dj[a] & dj[b] if w is None else w
         return round(float((s[a] == s[b])[w].mean()), 4) if w.any() else None
 
     both = dj["mjx"] & dj["c"]
-    all3 = both & dj["mpr"]     # the floor on the grasps MJX has judged (a partial MJX run)
-    floor = round(float((s["c"] == s["mpr"])[all3].mean()), 4) if all3.any() else None
+    all3 = both & dj["mpr"]     # the grasps MJX has judged (a partial MJX run), for its floor
     diff = (round(100 * float(s["mjx"][both].mean() - s["c"][both].mean()), 2) if both.any() else None)
     rec, known = st["rec_success"], (st["rec_success"] >= 0) & dj["c"]
     return dict(n=n, judged={j: int(dj[j].sum()) for j in JUDGES},
@@ -180,7 +179,7 @@ def _block(st: dict, m: np.ndarray, success_dist: float) -> dict:
                 rate_pct={j: rate(s[j], dj[j]) for j in JUDGES},
                 rate_pct_where_mjx={j: rate(s[j], all3) for j in JUDGES},
                 rate_diff_points_mjx_c=diff, agree_mjx_c=agree("mjx", "c"), agree_c_mpr=agree("c", "mpr"),
-                agree_c_mpr_where_mjx=floor,
+                agree_c_mpr_where_mjx=agree("c", "mpr", all3),
                 disagree_mjx_c=dis("mjx", "c"), disagree_c_mpr=dis("c", "mpr"),
                 diverged={j: int(st[f"diverged_{j}"][dj[j]].sum()) for j in JUDGES},
                 c_vs_recorded=dict(n=int(known.sum()), agree=int((rec[known] == s["c"][known]).sum())))
@@ -244,7 +243,7 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     if a.summarise:             # the JSON again from the per-hand file, judging nothing
         if not path.is_file():
             raise SystemExit(f"--summarise: {path} does not exist; judge the pool first")
-        res[hand] = _summary(st, src, cfg, {**extra, **{k: res.get(hand, {}).get(k, extra[k]) for k in extra}})
+        res[hand] = _summary(st, src, cfg, {k: res.get(hand, {}).get(k, v) for k, v in extra.items()})
         atomic_write(out, json.dumps(res, indent=1))
         return True
     judges = [j for j in JUDGES if j in a.judges]
