@@ -5,7 +5,7 @@ step), the contacts with dist <= 0 per geom pair from C (``mj_collision``, nativ
 minutes (one MJX compilation per hand).
 
     python experiments/sim_contact_pairs.py --hands shadowhand --objects 2 \\
-        --labels /tmp/pool/sim_agreement_pool.json --out experiments/results/sim_contact_pairs.json
+        --labels experiments/results/pool_cpu_mjx/sim_agreement_pool.json --out experiments/results/sim_contact_pairs.json
 
 --labels: a ``sim_agreement_pool.py`` output whose per-hand files say which grasps MJX has judged
 (those are taken, with their labels, so the contacts can be set beside the disagreements); without it,
@@ -25,7 +25,7 @@ import numpy as np
 
 from mango_jax import sim
 from mango_jax.assets.fileio import atomic_write
-from mango_jax.sim.controller import check_inputs, closing_directions_np, initial_state
+from mango_jax.sim.controller import check_inputs, closing_directions_np, grasp_states
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -48,6 +48,7 @@ def hand_contacts(pk: dict, hand: str, labels: Path | None, n_obj: int, per_obj:
     def mjx_collide(mx, qpos):
         d = mjx.make_data(mx).replace(qpos=qpos)
         d = mjx.collision(mx, mjx.kinematics(mx, d))
+        # MJX (3.x) deprecates ``Data.contact`` and names ``_impl.contact`` as its replacement
         return d._impl.contact.dist, d._impl.contact.geom
 
     hi = list(pk["hands"]).index(hand)
@@ -67,8 +68,7 @@ def hand_contacts(pk: dict, hand: str, labels: Path | None, n_obj: int, per_obj:
         m, d = sc.mj_model, mujoco.MjData(sc.mj_model)
         g = np.flatnonzero(take & (obj == o))[:per_obj]
         q = check_inputs(sc, q_all[g])
-        qpen, _ = initial_state(sc, q, closing_directions_np(sc, q))
-        qpen[:, :q.shape[1]] = q
+        qpen = grasp_states(sc, q, closing_directions_np(sc, q))[2]
         for k, i in enumerate(g):
             mujoco.mj_resetData(m, d)
             d.qpos[:] = qpen[k]

@@ -73,6 +73,15 @@ def initial_state(scene: Scene, q: np.ndarray, dirs: np.ndarray):
     return qpos0, target[:, scene.act_qadr]
 
 
+def grasp_states(scene: Scene, q: np.ndarray, dirs: np.ndarray):
+    """:func:`initial_state` plus the grasp pose itself (the hand at q, the object at rest), where
+    the penetration is measured. q [B, Q], dirs [B, J] -> (qpos0, ctrl, qpen [B, nq])."""
+    qpos0, ctrl = initial_state(scene, q, dirs)
+    qpen = qpos0.copy()
+    qpen[:, :q.shape[1]] = q
+    return qpos0, ctrl, qpen
+
+
 def ramp(cfg: SimConfig, step, xp=np):
     """Fraction of the way from the start targets to q_inner after closing step ``step``
     (numpy or jax.numpy as ``xp``)."""

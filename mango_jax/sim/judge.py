@@ -6,7 +6,7 @@ import numpy as np
 
 from mango_jax.sim import c_batch
 from mango_jax.sim.config import SimConfig, SimResult
-from mango_jax.sim.controller import check_inputs, closing_directions_np, initial_state
+from mango_jax.sim.controller import check_inputs, closing_directions_np, grasp_states
 from mango_jax.sim.scene import Scene, make_scene
 
 
@@ -80,10 +80,7 @@ def evaluate_many(scenes, qs, backend: str = "auto", nthread: int | None = None,
     for k, scene in enumerate(scenes):
         q = check_inputs(scene, qs[k])
         dirs = _directions(scene, q, None if directions is None else directions[k])
-        qpos0, ctrl = initial_state(scene, q, dirs)
-        qpen = qpos0.copy()
-        qpen[:, :q.shape[1]] = q
-        states.append((dirs, qpos0, ctrl, qpen))
+        states.append((dirs, *grasp_states(scene, q, dirs)))
     if backend == "mjx":
         from mango_jax.sim import mjx_batch    # imports MJX and JAX only when used
         raws = mjx_batch.run_many(scenes, *zip(*[s[1:] for s in states])) if scenes else []
@@ -103,7 +100,4 @@ def rollout_trajectory(scene: Scene, q: np.ndarray) -> np.ndarray:
     """qpos per step [T, nq] of one grasp q [Q] on the C path (for rendering)."""
     q = check_inputs(scene, np.asarray(q)[None])
     dirs = closing_directions_np(scene, q)
-    qpos0, ctrl = initial_state(scene, q, dirs)
-    qpen = qpos0.copy()
-    qpen[:, :q.shape[1]] = q
-    return c_batch.run(scene, qpos0, ctrl, qpen, nthread=1, trajectory=True)["traj"][0]
+    return c_batch.run(scene, *grasp_states(scene, q, dirs), nthread=1, trajectory=True)["traj"][0]
