@@ -15,6 +15,13 @@ columns are the capped MJX) and ``--start-from`` a folder whose pool files hold 
 (``experiments/results``). The cap is a diagnostic, not a protocol setting: it is applied by
 wrapping MJX's collision driver for this process (MJX 3.x, ``mujoco.mjx._src``), and the JSON
 records it as ``mjx_contacts_per_pair`` for each hand it judged.
+
+    python experiments/sim_manifold_probe.py --report experiments/results/pool_cpu_mjx_k1 \
+        experiments/results/pool_cpu_mjx_k2 --native experiments/results/pool_cpu_mjx
+
+prints, per probe folder and source, the successes of C, MPR and the capped MJX, their agreement, the
+one-sided disagreements and the end-state contacts, and on the grasps MJX's own manifold judged too
+(--native) how many of its holds that C drops the cap keeps (numpy only; nothing is judged).
 """
 from __future__ import annotations
 
@@ -54,12 +61,39 @@ def install(k: int) -> None:
     collision_driver.collision = collision
 
 
+def report(folders: list[Path], native: Path | None, hand: str = "shadowhand") -> None:
+    import numpy as np
+    nat = np.load(native / f"sim_agreement_pool.{hand}.npz") if native else None
+    for f in folders:
+        z = np.load(f / f"sim_agreement_pool.{hand}.npz")
+        done = z["done_mjx"] & z["done_c"] & z["done_mpr"]
+        for name, m in (("all", done), ("candidate", done & (z["source"] == 0)),
+                        ("baseline", done & (z["source"] == 1))):
+            if not m.any():
+                continue
+            c, k, mpr = (z[f"success_{j}"][m] for j in ("c", "mjx", "mpr"))
+            print(f"{f.name} {name}: n {int(m.sum())}  C {int(c.sum())}  MPR {int(mpr.sum())}  capped MJX {int(k.sum())}"
+                  f"  agree capped-C {(k == c).mean():.4f}  C-MPR {(c == mpr).mean():.4f}"
+                  f"  capped holds C drops {int((k > c).sum())}  C holds capped drops {int((c > k).sum())}"
+                  f"  end contacts capped {z['ncon_mjx'][m].mean():.2f}  C {z['ncon_c'][m].mean():.2f}")
+            if nat is not None and (b := m & nat["done_mjx"]).any():
+                c, k, n = z["success_c"][b], z["success_mjx"][b], nat["success_mjx"][b]
+                only = (n == 1) & (c == 0)
+                print(f"  with MJX's own manifold on {int(b.sum())}: own {int(n.sum())}, agree own-C {(n == c).mean():.4f};"
+                      f" of {int(only.sum())} it holds and C drops, the cap keeps {int((only & (k == 1)).sum())}")
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     split = argv.index("--") if "--" in argv else len(argv)
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--k", type=int, default=1, help="contact points kept per geom pair (>= 1)")
+    p.add_argument("--report", type=Path, nargs="+", default=None, help="probe output folders: compare, judge nothing")
+    p.add_argument("--native", type=Path, default=None, help="with --report: a pool folder judged by MJX's own manifold")
     a = p.parse_args(argv[:split])
+    if a.report:
+        report(a.report, a.native)
+        return 0
     rest = argv[split + 1:]
     if a.k < 1:
         raise SystemExit(f"--k must be at least 1 (got {a.k})")
