@@ -81,6 +81,9 @@ def report(folders: list[Path], native: Path | None, hand: str = "shadowhand") -
                 only = (n == 1) & (c == 0)
                 print(f"  with MJX's own manifold on {int(b.sum())}: own {int(n.sum())}, agree own-C {(n == c).mean():.4f};"
                       f" of {int(only.sum())} it holds and C drops, the cap keeps {int((only & (k == 1)).sum())}")
+        if nat is not None and (o := nat["done_mjx"] & ~done).any():
+            print(f"  MJX's own manifold on the {int(o.sum())} grasps it judged outside this probe: own "
+                  f"{int(nat['success_mjx'][o].sum())}, C {int(nat['success_c'][o].sum())}")
 
 
 def main(argv=None) -> int:
