@@ -16,7 +16,7 @@ columns are the capped MJX) and ``--start-from`` a folder whose pool files hold 
 wrapping MJX's collision driver for this process (MJX 3.x, ``mujoco.mjx._src``), and the JSON
 records it as ``mjx_contacts_per_pair`` for each hand it judged.
 
-    python experiments/sim_manifold_probe.py --report experiments/results/pool_cpu_mjx_k1 \
+    python experiments/sim_manifold_probe.py --report experiments/results/pool_cpu_mjx_k1 \\
         experiments/results/pool_cpu_mjx_k2 --native experiments/results/pool_cpu_mjx
 
 prints, per probe folder and source, the successes of C, MPR and the capped MJX, their agreement, the
@@ -93,9 +93,10 @@ def main(argv=None) -> int:
     p.add_argument("--k", type=int, default=1, help="contact points kept per geom pair (>= 1)")
     p.add_argument("--report", type=Path, nargs="+", default=None, help="probe output folders: compare, judge nothing")
     p.add_argument("--native", type=Path, default=None, help="with --report: a pool folder judged by MJX's own manifold")
+    p.add_argument("--hand", default="shadowhand", help="with --report: the hand whose per-grasp files are read")
     a = p.parse_args(argv[:split])
     if a.report:
-        report(a.report, a.native)
+        report(a.report, a.native, a.hand)
         return 0
     rest = argv[split + 1:]
     if a.k < 1:
@@ -103,10 +104,14 @@ def main(argv=None) -> int:
     if "--out" not in rest:
         raise SystemExit("give sim_agreement_pool.py an --out of its own after --, so the capped MJX "
                          "labels do not mix with MJX's own")
+    out = Path(rest[rest.index("--out") + 1])
+    if out.is_file() and (ks := {r["mjx_contacts_per_pair"] for r in json.loads(out.read_text()).values()
+                                 if "mjx_contacts_per_pair" in r}) - {a.k}:
+        raise SystemExit(f"{out} holds MJX labels judged with {sorted(ks)} points per pair, not --k {a.k}; "
+                         "give this K an --out of its own (a resume would mix the two)")
     install(a.k)
     import sim_agreement_pool
     rc = sim_agreement_pool.main(rest)
-    out = Path(rest[rest.index("--out") + 1])
     if out.is_file():
         res = json.loads(out.read_text())
         for r in res.values():      # the hands MJX judged here (the others are copied C results)
