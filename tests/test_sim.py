@@ -403,3 +403,35 @@ def test_every_joint_closes_at_one_bandwidth():
     assert t_none.max() > 1.5 * t_none.min(), t_none
     with pytest.raises(ValueError, match="gain_scaling"):
         sim.make_scene(HAND, OBJ, dataclasses.replace(sim.SimConfig(), gain_scaling="per-hand"))
+
+
+def test_manifold_probe_keeps_each_pairs_deepest_points():
+    """experiments/sim_manifold_probe.py's cap on MJX's Contact: per geom pair the k deepest points
+    keep their distance (ties to the lower index), the rest move to 1 m; checked against a loop."""
+    import sys
+    import jax.numpy as jnp
+    from mujoco.mjx._src.types import Contact
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "experiments"))
+    from sim_manifold_probe import cap_pairs
+
+    rng = np.random.default_rng(0)
+    geom = np.array([[1, 5]] * 4 + [[2, 5]] * 3 + [[1, 6]] + [[5, 1]] * 2, np.int32)   # (5, 1) != (1, 5)
+    perm = rng.permutation(len(geom))
+    geom = geom[perm]
+    dist = rng.uniform(-0.01, 0.01, len(geom)).astype(np.float32)
+    dist[np.flatnonzero((geom == [1, 5]).all(1))[:2]] = -0.004         # a tie inside one pair
+    n = len(geom)
+    z = jnp.zeros((n, 3))
+    c = Contact(dist=jnp.asarray(dist), pos=z, frame=jnp.zeros((n, 3, 3)), includemargin=jnp.zeros(n),
+                friction=jnp.zeros((n, 5)), solref=jnp.zeros((n, 2)), solreffriction=jnp.zeros((n, 2)),
+                solimp=jnp.zeros((n, 5)), dim=np.full(n, 3), geom1=geom[:, 0], geom2=geom[:, 1],
+                geom=jnp.asarray(geom), efc_address=np.zeros(n, np.int32))
+    for k in (1, 2, 3):
+        got = np.asarray(cap_pairs(c, k).dist)
+        want = np.ones(n, np.float32)
+        for pair in {tuple(g) for g in geom}:
+            idx = np.flatnonzero((geom == pair).all(1))
+            keep = idx[np.lexsort((idx, dist[idx]))][:k]                 # deepest first, then index
+            want[keep] = dist[keep]
+        np.testing.assert_array_equal(got, want)
+        assert (got < 1).sum() == sum(min(k, m) for m in (4, 3, 1, 2))
