@@ -68,6 +68,8 @@ def run_record(metrics: Path, path: Path, device: str, command: str, params: int
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--release", default=str(T.RELEASE))
+    ap.add_argument("--encoder", default=None, help="the encoder the release was trained with, where it is "
+                    "not the package's (a release staged before it replaces the package's)")
     ap.add_argument("--metrics", default=None)
     ap.add_argument("--out", default="experiments/results/field_model")
     ap.add_argument("--record", default=None, help="write a run record (needs --metrics)")
@@ -78,7 +80,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     if a.metrics:
         print(curves(Path(a.metrics), out))
-    fm = T.load_release(a.release)
+    fm = T.load_release(a.release, a.encoder)
     if a.record and a.metrics:
         n_par = sum(int(np.size(x)) for x in jax.tree_util.tree_leaves(fm.params))
         print(run_record(Path(a.metrics), Path(a.record), a.device, a.command, n_par))

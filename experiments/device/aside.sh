@@ -11,10 +11,21 @@ P="mango_jax/data/gaussians/g64 mango_jax/data/gaussians/g128 mango_jax/data/gau
    experiments/results/fidelity.json experiments/results/gaussians_sheet.png
    experiments/results/gaussians_variants_sheet.png experiments/results/graspdata_baseline
    experiments/results/graspdata_candidates"
+# A staged field run (experiments/results/field_v2: the v2 encoder pair and the checkpoint, about 27 MB)
+# travels only to the call that resumes it, FIELD=1, which moves the package's v1 field release and
+# nokin encoder and the staged nokin encoder (that run reads none of them) out instead.
+F="mango_jax/data/field_model.msgpack mango_jax/data/robot_encoder_nokin.msgpack
+   experiments/results/field_v2/robot_encoder_nokin.msgpack"
+S="experiments/results/field_v2"
+[ "${FIELD:-0}" = 1 ] && OUTP="$P $F" || OUTP="$P $S"
 case "${1:-}" in
-  out)  for p in $P; do [ -e "$p" ] && mkdir -p "$A/$(dirname "$p")" && mv "$p" "$A/$p"; done ;;
-  back) for p in $P; do [ -e "$A/$p" ] && mkdir -p "$(dirname "$p")" && mv "$A/$p" "$p"; done ;;
-  list) for p in $P; do [ -e "$p" ] && du -sh "$p"; done; exit 0 ;;
-  *) echo "usage: bash experiments/device/aside.sh out|back|list" >&2; exit 2 ;;
+  out)  for p in $OUTP; do [ -e "$p" ] && mkdir -p "$A/$(dirname "$p")" && mv "$p" "$A/$p"; done ;;
+  # back: whatever either kind of `out` moved; a folder merges into one that is there
+  back) for p in $F $P $S; do
+          [ -e "$A/$p" ] || continue; mkdir -p "$(dirname "$p")"
+          if [ -d "$A/$p" ] && [ -d "$p" ]; then cp -a "$A/$p/." "$p/" && rm -rf "$A/$p"; else mv "$A/$p" "$p"; fi
+        done ;;
+  list) for p in $OUTP; do [ -e "$p" ] && du -sh "$p"; done; exit 0 ;;
+  *) echo "usage: [FIELD=1] bash experiments/device/aside.sh out|back|list" >&2; exit 2 ;;
 esac
 echo "tracked files missing from the checkout: $(git status --short | grep -c '^ D' || true)"

@@ -9,6 +9,10 @@
 # and that checkpoint (field_ckpt.tgz.*). On a fresh machine, put those parts (cat them) unpacked
 # under .field_ckpt/ and carry it (with the v2 encoder committed): the run resumes from it. Once
 # training has ended and >= 150 s are left, the synthesis speed of the new release is measured.
+# A run staged in the repository (experiments/results/field_v2: the v2 encoder and field_ckpt.tgz.*,
+# committed until the finished release replaces the package's) resumes without a carried
+# checkpoint: here, `FIELD=1 bash experiments/device/aside.sh out` keeps it in and moves the
+# package's v1 releases out, so the call fits.
 # SIDE="command" (carry .devassets too): a job that shares the machine with the training (e.g. the
 # MJX-C pool agreement), started detached once in /tmp/side, its working directory, returned as
 # side.tgz by every call; it resumes on a fresh machine from the files that came back, if its
@@ -17,6 +21,7 @@ set -uo pipefail
 t0=$(date +%s); END=${END:-580}
 source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 WD=/tmp/runs/field; ENC=/tmp/enc_v2; L=/tmp/logs; mkdir -p $L /tmp/runs
+STAGE=experiments/results/field_v2
 trap 'tar czf $OUT/logs.tgz -C /tmp logs' EXIT
 # Side job: started first, once per machine, detached (it outlives the call while the machine is
 # held). GPU memory shares: side 0.2, PRE 0.5, encoders 0.3 each, field 0.6 (PRE, encoders and
@@ -41,13 +46,18 @@ left() { echo $(( END - ($(date +%s) - t0) )); }
 if [ "${ENCODER:-0}" = 1 ] && [ ! -f $ENC/robot_encoder.msgpack ]; then
   ENC_TL=${ENC_TL:-200} source experiments/device/encoders.sh
   mkdir -p $ENC && cp $OUT/robot_encoder.msgpack $OUT/robot_encoder_nokin.msgpack $ENC/
-  cp $OUT/pretrain_eval.json $OUT/encoder_v2.json $L/ 2>/dev/null
+  mv $OUT/pretrain_eval.json $OUT/encoder_v2.json $L/ 2>/dev/null   # in logs.tgz: 8 files come back at most
+elif [ ! -f $ENC/robot_encoder.msgpack ] && [ -f $STAGE/robot_encoder.msgpack ]; then
+  mkdir -p $ENC && cp $STAGE/robot_encoder*.msgpack $ENC/      # the staged run's encoder
 fi
 [ -f $ENC/robot_encoder.msgpack ] && cp $ENC/*.msgpack mango_jax/data/
 sha256sum mango_jax/data/robot_encoder.msgpack | tee -a $OUT/device.txt
 
 # 2. The field model: start (or resume from a carried checkpoint) unless it runs or has ended.
 if [ -d .field_ckpt ] && [ ! -d $WD/checkpoints ]; then mkdir -p $WD && cp -r .field_ckpt/. $WD/; fi
+if [ ! -d $WD/checkpoints ] && ls $STAGE/field_ckpt.tgz.* > /dev/null 2>&1; then
+  mkdir -p $WD && cat $STAGE/field_ckpt.tgz.* | tar xz -C $WD && echo "field: staged checkpoint $(ls $WD/checkpoints)" | tee -a $OUT/device.txt
+fi
 if ! running && [ ! -f $WD/done ]; then
   echo "field: starting at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
   XLA_PYTHON_CLIENT_MEM_FRACTION=0.6 setsid nohup python3 -m mango_jax train --workdir $WD --no-progress \
