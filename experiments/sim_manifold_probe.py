@@ -61,26 +61,37 @@ def install(k: int) -> None:
     collision_driver.collision = collision
 
 
-def report(folders: list[Path], native: Path | None, hand: str = "shadowhand") -> None:
+def _first(source, n: int):
+    """The grasps sim_agreement_pool.py --n n selects: the first n/2 of each source in pack order."""
+    import numpy as np
+    sel = np.zeros(len(source), bool)
+    for k in (0, 1):
+        sel[np.flatnonzero(source == k)[:(n + 1 - k) // 2]] = True
+    return sel
+
+
+def report(folders: list[Path], native: Path | None, hand: str = "shadowhand", first: int | None = None) -> None:
     import numpy as np
     nat = np.load(native / f"sim_agreement_pool.{hand}.npz") if native else None
     for f in folders:
         z = np.load(f / f"sim_agreement_pool.{hand}.npz")
         done = z["done_mjx"] & z["done_c"] & z["done_mpr"]
-        for name, m in (("all", done), ("candidate", done & (z["source"] == 0)),
-                        ("baseline", done & (z["source"] == 1))):
-            if not m.any():
-                continue
-            c, k, mpr = (z[f"success_{j}"][m] for j in ("c", "mjx", "mpr"))
-            print(f"{f.name} {name}: n {int(m.sum())}  C {int(c.sum())}  MPR {int(mpr.sum())}  capped MJX {int(k.sum())}"
-                  f"  agree capped-C {(k == c).mean():.4f}  C-MPR {(c == mpr).mean():.4f}"
-                  f"  capped holds C drops {int((k > c).sum())}  C holds capped drops {int((c > k).sum())}"
-                  f"  end contacts capped {z['ncon_mjx'][m].mean():.2f}  C {z['ncon_c'][m].mean():.2f}")
-            if nat is not None and (b := m & nat["done_mjx"]).any():
-                c, k, n = z["success_c"][b], z["success_mjx"][b], nat["success_mjx"][b]
-                only = (n == 1) & (c == 0)
-                print(f"  with MJX's own manifold on {int(b.sum())}: own {int(n.sum())}, agree own-C {(n == c).mean():.4f};"
-                      f" of {int(only.sum())} it holds and C drops, the cap keeps {int((only & (k == 1)).sum())}")
+        parts = [("", done)] if first is None else [(f" first {first}", done & _first(z["source"], first)),
+                                                    (f" after the first {first}", done & ~_first(z["source"], first))]
+        for part, d in parts:
+            for name, m in (("all", d), ("candidate", d & (z["source"] == 0)), ("baseline", d & (z["source"] == 1))):
+                if not m.any():
+                    continue
+                c, k, mpr = (z[f"success_{j}"][m] for j in ("c", "mjx", "mpr"))
+                print(f"{f.name}{part} {name}: n {int(m.sum())}  C {int(c.sum())}  MPR {int(mpr.sum())}  capped MJX {int(k.sum())}"
+                      f"  agree capped-C {(k == c).mean():.4f}  C-MPR {(c == mpr).mean():.4f}"
+                      f"  capped holds C drops {int((k > c).sum())}  C holds capped drops {int((c > k).sum())}"
+                      f"  end contacts capped {z['ncon_mjx'][m].mean():.2f}  C {z['ncon_c'][m].mean():.2f}")
+                if nat is not None and (b := m & nat["done_mjx"]).any():
+                    c, k, n = z["success_c"][b], z["success_mjx"][b], nat["success_mjx"][b]
+                    only = (n == 1) & (c == 0)
+                    print(f"  with MJX's own manifold on {int(b.sum())}: own {int(n.sum())}, agree own-C {(n == c).mean():.4f};"
+                          f" of {int(only.sum())} it holds and C drops, the cap keeps {int((only & (k == 1)).sum())}")
         if nat is not None and (o := nat["done_mjx"] & ~done).any():
             print(f"  MJX's own manifold on the {int(o.sum())} grasps it judged outside this probe: own "
                   f"{int(nat['success_mjx'][o].sum())}, C {int(nat['success_c'][o].sum())}")
@@ -94,9 +105,11 @@ def main(argv=None) -> int:
     p.add_argument("--report", type=Path, nargs="+", default=None, help="probe output folders: compare, judge nothing")
     p.add_argument("--native", type=Path, default=None, help="with --report: a pool folder judged by MJX's own manifold")
     p.add_argument("--hand", default="shadowhand", help="with --report: the hand whose per-grasp files are read")
+    p.add_argument("--first", type=int, default=None, help="with --report: figures on the grasps --n FIRST "
+                   "selects and on the rest apart (a K picked on the first ones, tested on the rest)")
     a = p.parse_args(argv[:split])
     if a.report:
-        report(a.report, a.native, a.hand)
+        report(a.report, a.native, a.hand, a.first)
         return 0
     rest = argv[split + 1:]
     if a.k < 1:
