@@ -219,6 +219,14 @@ def _state(path: Path, n: int, key: str) -> dict:
     return st
 
 
+def select(src: np.ndarray, n: int | None) -> np.ndarray:
+    """--n: the first n/2 of each source in pack order (few objects); None: all. src [n_pool] -> bool mask."""
+    sel = np.zeros(len(src), bool)
+    for k in range(len(SOURCES)):
+        sel[np.flatnonzero(src == k)[:None if n is None else (n + 1 - k) // 2]] = True
+    return sel
+
+
 def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     """Judge a hand's pool object by object; False when the time limit stopped it."""
     import jax
@@ -226,9 +234,7 @@ def judge_hand(pk: dict, hand: str, a, res: dict, out: Path, t0: float) -> bool:
     ids = np.flatnonzero(pk["hand"] == hi)
     q = pk["q"][ids, :pk["hand_nq"][hi]].astype(np.float64)
     src, obj = pk["source"][ids], pk["obj"][ids]
-    sel = np.zeros(len(ids), bool)
-    for k in range(len(SOURCES)):     # --n: the first n/2 of each source in pack order (few objects)
-        sel[np.flatnonzero(src == k)[:None if a.n is None else (a.n + 1 - k) // 2]] = True
+    sel = select(src, a.n)
     groups = [np.flatnonzero(sel & (obj == o)) for o in dict.fromkeys(obj[sel])]
     gpu = jax.default_backend() in ("gpu", "cuda", "rocm", "tpu")
     chunk = min(a.chunk or (4096 if gpu else 8), int(sel.sum()))

@@ -21,7 +21,7 @@ records it as ``mjx_contacts_per_pair`` for each hand it judged.
 
 prints, per probe folder and source, the successes of C, MPR and the capped MJX, their agreement, the
 one-sided disagreements and the end-state contacts, and on the grasps MJX's own manifold judged too
-(--native) how many of its holds that C drops the cap keeps (numpy only; nothing is judged).
+(--native) how many of its holds that C drops the cap keeps (nothing is judged).
 """
 from __future__ import annotations
 
@@ -61,23 +61,15 @@ def install(k: int) -> None:
     collision_driver.collision = collision
 
 
-def _first(source, n: int):
-    """The grasps sim_agreement_pool.py --n n selects: the first n/2 of each source in pack order."""
-    import numpy as np
-    sel = np.zeros(len(source), bool)
-    for k in (0, 1):
-        sel[np.flatnonzero(source == k)[:(n + 1 - k) // 2]] = True
-    return sel
-
-
 def report(folders: list[Path], native: Path | None, hand: str = "shadowhand", first: int | None = None) -> None:
     import numpy as np
+    from sim_agreement_pool import select
     nat = np.load(native / f"sim_agreement_pool.{hand}.npz") if native else None
     for f in folders:
         z = np.load(f / f"sim_agreement_pool.{hand}.npz")
         done = z["done_mjx"] & z["done_c"] & z["done_mpr"]
-        parts = [("", done)] if first is None else [(f" first {first}", done & _first(z["source"], first)),
-                                                    (f" after the first {first}", done & ~_first(z["source"], first))]
+        parts = [("", done)] if first is None else [(f" first {first}", done & select(z["source"], first)),
+                                                    (f" after the first {first}", done & ~select(z["source"], first))]
         for part, d in parts:
             for name, m in (("all", d), ("candidate", d & (z["source"] == 0)), ("baseline", d & (z["source"] == 1))):
                 if not m.any():
