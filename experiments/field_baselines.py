@@ -7,8 +7,7 @@ q0 and key draws as training's validation), L_reg and the contact-pair error of
 * the release, posterior z and prior z (``train.field.evaluate``, as the run logged it).
 
     python experiments/field_baselines.py --config experiments/results/field_v2/config.json \\
-        --release /tmp/field_model.msgpack --encoder experiments/results/field_v2/robot_encoder.msgpack \\
-        --out experiments/results/field_v2/baselines.json
+        --release mango_jax/data/field_model.msgpack --out experiments/results/field_v2/baselines.json
 """
 from __future__ import annotations
 
@@ -46,30 +45,23 @@ def constant_value(data: T.FieldData, cfg: T.FieldTrainConfig, n_rows: int = 96)
 
 
 def baselines(data: T.FieldData, cfg: T.FieldTrainConfig, const: float) -> dict:
-    """Per hand and overall: L_reg and contact-pair error of the q0 field and the constant."""
-    out, tot = {}, {}
-    b = cfg.batch_size
-    for h, g in enumerate(data.grasps):
-        acc = {}
-        for i in range(0, len(g.val), b):
-            chunk = g.val[i:i + b]
-            mask = np.arange(b) < len(chunk)
-            padded = np.concatenate([chunk, np.full(b - len(chunk), chunk[0], np.int32)])
-            key = jax.random.fold_in(jax.random.key(cfg.seed + 7919), h * 100003 + i)   # as T.evaluate
-            bt = T.batch_for(data, h, jnp.asarray(padded), key, cfg)
-            field = jax.vmap(lambda p, pr: fields.field(p, pr, cfg.fields))
-            m_star, m_q0 = np.asarray(field(bt.p_star, bt.prims)), np.asarray(field(bt.p0, bt.prims))
-            w = np.asarray(bt.weights)
-            cm = (m_star < 1.0) & mask[:, None, None]
-            for name, pred in (("q0_field", m_q0), ("constant", np.full_like(m_star, np.expm1(const)))):
-                reg = np.asarray(jax.vmap(fields.log_l1)(pred, m_star, w))
-                acc[f"{name}_l_reg"] = acc.get(f"{name}_l_reg", 0.0) + float((reg * mask).sum())
-                acc[f"{name}_contact_abs"] = acc.get(f"{name}_contact_abs", 0.0) + float((np.abs(pred - m_star) * cm).sum())
-            acc["n"] = acc.get("n", 0.0) + float(mask.sum())
-            acc["contact_n"] = acc.get("contact_n", 0.0) + float(cm.sum())
-        out[g.hand] = acc
-        tot = {k: tot.get(k, 0.0) + v for k, v in acc.items()}
-    out["all"] = tot
+    """Per hand and overall: L_reg and contact-pair error of the q0 field and the constant, on the
+    run's own validation batches (``T.val_batches``: the same q0 draws as its validation)."""
+    accs = [{} for _ in data.grasps]
+    field = jax.vmap(lambda p, pr: fields.field(p, pr, cfg.fields))
+    for h, bt, _, mask in T.val_batches(data, cfg):
+        acc = accs[h]
+        m_star, m_q0 = np.asarray(field(bt.p_star, bt.prims)), np.asarray(field(bt.p0, bt.prims))
+        w = np.asarray(bt.weights)
+        cm = (m_star < 1.0) & mask[:, None, None]
+        for name, pred in (("q0_field", m_q0), ("constant", np.full_like(m_star, np.expm1(const)))):
+            reg = np.asarray(jax.vmap(fields.log_l1)(pred, m_star, w))
+            acc[f"{name}_l_reg"] = acc.get(f"{name}_l_reg", 0.0) + float((reg * mask).sum())
+            acc[f"{name}_contact_abs"] = acc.get(f"{name}_contact_abs", 0.0) + float((np.abs(pred - m_star) * cm).sum())
+        acc["n"] = acc.get("n", 0.0) + float(mask.sum())
+        acc["contact_n"] = acc.get("contact_n", 0.0) + float(cm.sum())
+    out = {g.hand: a for g, a in zip(data.grasps, accs)}
+    out["all"] = {k: sum(a.get(k, 0.0) for a in accs) for k in accs[0]}
     return {h: {f"{p}_{m}": a[f"{p}_l_reg"] / a["n"] if m == "l_reg" else a[f"{p}_contact_abs"] / max(a["contact_n"], 1)
                 for p in ("q0_field", "constant") for m in ("l_reg", "contact_err")} | {"grasps": int(a["n"])}
             for h, a in out.items()}

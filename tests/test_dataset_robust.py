@@ -139,7 +139,8 @@ def test_configs_saved_before_v2_read_as_trained_on_every_grasp(tmp_path):
     from mango_jax import config as config_lib
     from mango_jax.train import field
     from mango_jax.train.runs import check_resumable
-    assert field.load_release().cfg.data.grasps == "nominal"         # the committed v1 release
+    rel = field.load_release().cfg.data                              # the committed v2 release
+    assert (rel.grasps, rel.max_penetration) == ("robust", 0.01)
     cfg = field.FieldTrainConfig()
     d = config_lib.config_to_dict(cfg)
     del d["data"]["grasps"]

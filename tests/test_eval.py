@@ -125,3 +125,46 @@ def test_mjx_judging_groups_files_of_one_hand_up_to_the_batch():
     assert all(len({i[0] for i in g}) == 1 for g in groups)
     assert [i for g in groups for i in g] == items
     assert table1._mjx_groups([], 250) == []
+
+
+def test_c_judges_every_file_before_the_mjx_batches(tmp_path, monkeypatch):
+    """With both judges asked for, every file gets its C label before MJX batches start, so a
+    deadline that cuts the MJX part short leaves the C column complete. The judges themselves
+    are replaced by stand-ins (both are tested on the real scenes elsewhere): this is the order."""
+    from mango_jax import sim
+    cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), seeds=(0,), backends=("c", "mjx"))
+    jobs = [("barrett", "cmap.test", o, 0) for o in table1.assets.split_objects("cmap.test")[:2]]
+
+    def fresh():
+        for j in jobs:
+            table1._write(table1.result_path(tmp_path, *j),
+                          dict(q=np.zeros((3, 4), np.float32), sim_config=np.asarray(table1.sim_signature())))
+
+    def result(n, b):
+        return sim.SimResult(success=np.arange(n) % 2 == 0, displacement=np.zeros(n), contact_count=np.zeros(n, int),
+                             penetration=np.zeros(n), diverged=np.zeros(n, bool), directions=np.ones((n, 1)), backend=b)
+    calls, clock = [], [0.0]
+
+    def judge(cfg_, scene, q, b):
+        calls.append(b)
+        clock[0] += 1.0
+        return table1._judge_arrays(result(len(q), b), b, 0.0)
+
+    monkeypatch.setattr(table1, "_judge", judge)
+    monkeypatch.setattr(table1.sim, "make_scene", lambda h, o: (h, o))
+    monkeypatch.setattr(table1.sim, "evaluate_many",
+                        lambda scenes, qs, backend: calls.append(backend) or [result(len(q), backend) for q in qs])
+    monkeypatch.setattr(table1.time, "monotonic", lambda: clock[0])
+    fresh()
+    assert table1.add_judges(cfg, tmp_path, jobs, progress=False) == 2
+    assert calls == ["c", "c", "mjx"]                  # one MJX batch for both files, after C
+    for j in jobs:
+        z = np.load(table1.result_path(tmp_path, *j))
+        assert {"success_c", "success_mjx"} <= set(z.files) and z["success_c"].tolist() == [True, False, True]
+    fresh()
+    calls.clear()
+    table1.add_judges(cfg, tmp_path, jobs, progress=False, deadline=clock[0] + 1.5)   # passes during C
+    assert calls == ["c", "c"]
+    for j in jobs:
+        assert {"success_c"} <= set(np.load(table1.result_path(tmp_path, *j)).files)
+        assert "success_mjx" not in np.load(table1.result_path(tmp_path, *j)).files

@@ -206,3 +206,42 @@ print(json.dumps(dict(n=jax.local_device_count(), losses=losses)))
         out[n] = json.loads(r.stdout.strip().splitlines()[-1])
     assert out[2]["n"] == 2
     np.testing.assert_allclose(out[2]["losses"], out[1]["losses"], rtol=1e-4)
+
+
+def test_validation_batches_are_fixed_padded_and_counted_once(data):
+    """val_batches (the run's validation and experiments/field_baselines.py read it): every
+    validation row once, the last batch padded and masked, the same q0 draws every call; and
+    evaluate's overall numbers are the grasp-weighted sums of its hands'."""
+    cfg = dataclasses.replace(TINY, val_max=3)            # 3 rows in batches of 2: one padded
+    a, b = list(T.val_batches(data, cfg)), list(T.val_batches(data, cfg))
+    assert [m.tolist() for _, _, _, m in a] == [[True, True], [True, False]]
+    np.testing.assert_array_equal(a[1][1].p_star[0], a[1][1].p_star[1])   # the pad repeats a row
+    for (_, x, _, _), (_, y, _, _) in zip(a, b):
+        np.testing.assert_array_equal(x.p0, y.p0)
+    assert not np.allclose(a[0][1].p_star[0], a[0][1].p_star[1])
+    params = T.init_state(jax.random.key(0), cfg, data, 10).params
+    r = T.evaluate(params, data, cfg)
+    assert r["barrett"]["grasps"] == r["all"]["grasps"] == 3
+    assert r == T.evaluate(params, data, cfg)
+    assert np.isfinite(r["all"]["l_reg"]) and r["all"]["l_reg"] == pytest.approx(r["barrett"]["l_reg"])
+
+
+def test_z_tokens_switch_feeds_the_latent_to_the_robot_tokens(data):
+    """net.z_tokens=true adds z to the robot tokens before the cross-attention: the context F~R
+    then depends on z (off, the default and the release's, it does not); the model still trains
+    and evaluates."""
+    from mango_jax.nets import FieldNet
+    batch = T.batch_for(data, 0, jnp.asarray(data.grasps[0].val[:2]), jax.random.key(1), TINY)
+    fr0, p0 = batch.fr0[0], batch.p0[0]
+    prims = jax.tree_util.tree_map(lambda x: x[0], batch.prims)
+    z1, z2 = jnp.zeros(TINY.net.dz), jnp.ones(TINY.net.dz)
+    for on in (False, True):
+        cfg = dataclasses.replace(TINY, net=dataclasses.replace(TINY.net, z_tokens=on))
+        params = T.init_state(jax.random.key(0), cfg, data, 10).params
+        assert ("rob_z" in params["params"]) == on
+        net = FieldNet(cfg.net)
+        fo, c = net.apply(params, prims, method=FieldNet.encode_object)
+        r1, _ = net.apply(params, fr0, p0, fo, c, z1, method=FieldNet.context)
+        r2, _ = net.apply(params, fr0, p0, fo, c, z2, method=FieldNet.context)
+        assert (float(jnp.abs(r1 - r2).max()) > 1e-4) == on
+    assert np.isfinite(T.evaluate(params, data, cfg)["all"]["l_reg"])

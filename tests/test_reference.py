@@ -4,7 +4,8 @@ layout (issue 16) on fixed inputs. Reached only through ``mango_jax.<name>`` att
 point to the modules' new homes, so this file did not change across the move.
 
 The reference values (``fixtures/reference_numbers.json``) were written by :func:`measure` from
-the code at 0a31399; regenerate them only for a deliberate change of the data or the numerics.
+the code at 0a31399; regenerate them only for a deliberate change of the data or the numerics (the
+encoder entries were, for the v2 encoder releases; nothing else moved).
 """
 from __future__ import annotations
 

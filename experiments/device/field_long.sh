@@ -6,13 +6,12 @@
 # First call (ENCODER=1): the robot encoder v2 pair (encoders.sh), then the field model with the new
 # encoder starts in a detached process (it outlives the call while the machine stays held). Every
 # call waits until END s, then returns the metrics, a release exported from the latest checkpoint
-# and that checkpoint (field_ckpt.tgz.*). On a fresh machine, put those parts (cat them) unpacked
-# under .field_ckpt/ and carry it (with the v2 encoder committed): the run resumes from it. Once
-# training has ended and >= 150 s are left, the synthesis speed of the new release is measured.
-# A run staged in the repository (experiments/results/field_v2: the v2 encoder and field_ckpt.tgz.*,
-# committed until the finished release replaces the package's) resumes without a carried
-# checkpoint: here, `FIELD=1 bash experiments/device/aside.sh out` keeps it in and moves the
-# package's v1 releases out, so the call fits.
+# and that checkpoint (field_ckpt.tgz.*). Once training has ended and >= 150 s are left, the
+# synthesis speed of the new release is measured. To go on on a fresh machine, stage the run in the
+# repository (experiments/results/field_v2: the returned field_ckpt.tgz.* and the encoder it trains
+# with, robot_encoder.msgpack, committed until the finished release replaces the package's): it
+# resumes from there. `FIELD=1 bash experiments/device/aside.sh out` keeps the staged run in and
+# moves the package's field release and nokin encoders out, so the call fits.
 # SIDE="command" (carry .devassets too): a job that shares the machine with the training (e.g. the
 # MJX-C pool agreement), started detached once in /tmp/side, its working directory, returned as
 # side.tgz by every call; it resumes on a fresh machine from the files that came back, if its
@@ -54,7 +53,6 @@ fi
 sha256sum mango_jax/data/robot_encoder.msgpack | tee -a $OUT/device.txt
 
 # 2. The field model: start (or resume from a carried checkpoint) unless it runs or has ended.
-if [ -d .field_ckpt ] && [ ! -d $WD/checkpoints ]; then mkdir -p $WD && cp -r .field_ckpt/. $WD/; fi
 if [ ! -d $WD/checkpoints ] && ls $STAGE/field_ckpt.tgz.* > /dev/null 2>&1; then
   mkdir -p $WD && cat $STAGE/field_ckpt.tgz.* | tar xz -C $WD && echo "field: staged checkpoint $(ls $WD/checkpoints)" | tee -a $OUT/device.txt
 fi

@@ -94,7 +94,7 @@ def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) ->
             continue
         for b in missing:
             rr = sim.evaluate_robust(hand, obj, arrays["q"], backend=b, nthread=cfg.nthread or None,
-                                     prune=True)
+                                     prune="cascade")
             arrays[f"robust_{b}"] = rr.robust
         buf = io.BytesIO()
         np.savez(buf, **arrays)
@@ -107,8 +107,8 @@ def _judge(cfg: EvalConfig, scene, q: np.ndarray, b: str) -> dict:
     """The result-file arrays of one judge: success, penetration, seconds (and robust labels)."""
     t = time.perf_counter()
     arrays = {}
-    if cfg.robust:   # the variants run on the nominal successes only (the rest cannot be robust)
-        rr = sim.evaluate_robust(scene, None, q, backend=b, nthread=cfg.nthread or None, prune=True)
+    if cfg.robust:   # a grasp runs the variants until its first failure (the file keeps only the label)
+        rr = sim.evaluate_robust(scene, None, q, backend=b, nthread=cfg.nthread or None, prune="cascade")
         r = rr.nominal
         arrays[f"robust_{b}"] = rr.robust
     else:
@@ -144,8 +144,8 @@ def add_judges(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True,
                deadline: float | None = None) -> int:
     """Judge result files by the backends of ``cfg`` they lack (files fresh from synthesis, or a
     judge added later, e.g. MJX after a C-only pass: the same grasps); returns how many files
-    changed. MJX (nominal test) judges several objects' files of one hand in one batch of about
-    ``cfg.mjx_batch`` grasps (``sim.evaluate_many``); C and robust labels go file by file."""
+    changed. C and robust labels go file by file, first; then MJX (nominal test) judges several
+    objects' files of one hand in one batch of about ``cfg.mjx_batch`` grasps (``sim.evaluate_many``)."""
     from tqdm import tqdm
     todo = []
     for job in jobs:
@@ -156,8 +156,25 @@ def add_judges(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True,
                 todo.append((*job, missing, dict(z)))
     changed = set()
     bar = tqdm(total=sum(len(t[4]) for t in todo), disable=not progress, dynamic_ncols=True, desc="judges")
-    batched = [t for t in todo if "mjx" in t[4] and not cfg.robust]
-    for group in _mjx_groups(batched, cfg.mjx_batch):
+    batched = lambda b: b == "mjx" and not cfg.robust
+    # File by file first (C on all cores: on a 16-core GPU host it outpaces MJX on these
+    # many-hull objects, whose batches compile per padded shape), so a deadline that stops the
+    # MJX batches leaves every file with its C label.
+    for hand, split, obj, seed, missing, arrays in todo:
+        own = [b for b in missing if not batched(b)]
+        if not own:
+            continue
+        if deadline is not None and time.monotonic() > deadline:
+            break
+        bar.set_postfix_str(f"{hand} {obj} s{seed}")
+        scene = sim.make_scene(hand, obj)
+        for b in own:
+            arrays.update(_judge(cfg, scene, arrays["q"], b))
+            missing.remove(b)
+            bar.update(1)
+        _write(result_path(out, hand, split, obj, seed), arrays)
+        changed.add((hand, split, obj, seed))
+    for group in _mjx_groups([t for t in todo if any(batched(b) for b in t[4])], cfg.mjx_batch):
         if deadline is not None and time.monotonic() > deadline:
             break
         t = time.perf_counter()
@@ -170,18 +187,6 @@ def add_judges(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True,
             _write(result_path(out, h, sp, o, seed), arrays)
             changed.add((h, sp, o, seed))
         bar.update(len(group))
-    for hand, split, obj, seed, missing, arrays in todo:
-        if not missing:
-            continue
-        if deadline is not None and time.monotonic() > deadline:
-            break
-        bar.set_postfix_str(f"{hand} {obj} s{seed}")
-        scene = sim.make_scene(hand, obj)
-        for b in missing:
-            arrays.update(_judge(cfg, scene, arrays["q"], b))
-            bar.update(1)
-        _write(result_path(out, hand, split, obj, seed), arrays)
-        changed.add((hand, split, obj, seed))
     bar.close()
     return len(changed)
 

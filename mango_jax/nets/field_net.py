@@ -11,7 +11,8 @@ predicted field M^ = expm1(y) is non-negative by construction (softplus output).
   input, so without it the network would not know where the hand starts).
 * Bidirectional cross-attention (``cross_blocks``), as in DRO.
 * CVAE: the posterior q(z | grasp) reads the descriptors and positions of the grasp-state
-  keypoints P_e(q*) against F^O; the prior is N(0, I).
+  keypoints P_e(q*) against F^O; the prior is N(0, I). With ``z_tokens`` z is also added to the
+  robot tokens before the cross-attention.
 * Pairwise MLP over [F~R_i, F~O_j, z], its first layer factorised (A F~R_i + B F~O_j + C z), so the
   N x G pass costs O((N + G) d h + N G h h2).
 """
@@ -40,6 +41,9 @@ class FieldNetConfig:
     dz: int = 64                     # CVAE latent size
     pair_hidden: tuple[int, ...] = (128, 64)
     ffn_mult: int = 2
+    # Also add a projection of z to every robot token before the cross-attention, so the latent
+    # can say which keypoints touch (off: z enters only the pair head, one vector for every pair).
+    z_tokens: bool = False
 
 
 class FFN(nn.Module):
@@ -107,6 +111,8 @@ class FieldNet(nn.Module):
         self.rob_in = nn.Dense(c.d)
         self.rob_pos = nn.Dense(c.d)
         self.rob_pos2 = nn.Dense(c.d)
+        if c.z_tokens:
+            self.rob_z = nn.Dense(c.d)
         self.r2o = [Attention(c.d, c.heads, c.ffn_mult) for _ in range(c.cross_blocks)]
         self.o2r = [Attention(c.d, c.heads, c.ffn_mult) for _ in range(c.cross_blocks)]
         self.post_in = nn.Dense(c.d)
@@ -143,9 +149,11 @@ class FieldNet(nn.Module):
     def _robot_tokens(self, fr, p, c):
         return self.rob_in(fr) + self.rob_pos2(nn.gelu(self.rob_pos((p - c) / 0.1)))
 
-    def context(self, fr0, p0, fo, c):
-        """Bidirectional cross-attention -> (F~R [N, d], F~O [G, d])."""
+    def context(self, fr0, p0, fo, c, z):
+        """Bidirectional cross-attention -> (F~R [N, d], F~O [G, d]); z [dz] (read if z_tokens)."""
         r = self._robot_tokens(fr0, p0, c)
+        if self.cfg.z_tokens:
+            r = r + self.rob_z(z)
         o = fo
         for a, b in zip(self.r2o, self.o2r):
             r, o = a(r, o), b(o, r)
@@ -171,13 +179,13 @@ class FieldNet(nn.Module):
     def __call__(self, fr0, p0, prims: PrimitiveSet, fr_star, p_star, eps):
         """Training pass (posterior z = mu + sigma * eps): -> (y [N, G], z_mean, z_logvar)."""
         fo, c = self.encode_object(prims)
-        r, o = self.context(fr0, p0, fo, c)
         mu, logvar = self.posterior(fr_star, p_star, fo, c)
         z = mu + jnp.exp(0.5 * logvar) * eps
+        r, o = self.context(fr0, p0, fo, c, z)
         return self.decode(r, o, z), mu, logvar
 
     def sample(self, fr0, p0, prims: PrimitiveSet, z):
         """Inference with z [dz] from the prior N(0, I) -> y [N, G] = log1p(M^)."""
         fo, c = self.encode_object(prims)
-        r, o = self.context(fr0, p0, fo, c)
+        r, o = self.context(fr0, p0, fo, c, z)
         return self.decode(r, o, z)

@@ -255,25 +255,34 @@ def _one_device(tree):
         else x, tree)
 
 
-def evaluate(params, data: FieldData, cfg: FieldTrainConfig) -> dict:
-    """Validation metrics per hand and overall, on fixed q0 and z draws (the same every call)."""
-    params = _one_device(params)
-    out, tot = {}, {}
+def val_batches(data: FieldData, cfg: FieldTrainConfig):
+    """Yield (hand index, batch, key, mask [B]) over every hand's validation rows in batches of
+    cfg.batch_size (the last padded with its first row, mask False there), each with its fixed
+    q0 key: the same draws every call, so anything judged on them (the run's validation, a
+    baseline) sees the same pre-grasps."""
     b = cfg.batch_size
     for h, g in enumerate(data.grasps):
         rows = g.val if not cfg.val_max else g.val[:cfg.val_max]
-        acc = {}
         for i in range(0, len(rows), b):
             chunk = rows[i:i + b]
             mask = np.arange(b) < len(chunk)
             padded = np.concatenate([chunk, np.full(b - len(chunk), chunk[0], np.int32)])
             key = jax.random.fold_in(jax.random.key(cfg.seed + 7919), h * 100003 + i)
-            batch = batch_for(data, h, jnp.asarray(padded), key, cfg)
-            r = jax.device_get(eval_step(params, batch, jax.random.fold_in(key, 1), jnp.asarray(mask),
-                                         cfg=model_config(cfg)))
-            acc = {k: acc.get(k, 0.0) + float(v) for k, v in r.items()}
-        out[g.hand] = _finish(acc)
-        tot = {k: tot.get(k, 0.0) + v for k, v in acc.items()}
+            yield h, batch_for(data, h, jnp.asarray(padded), key, cfg), key, mask
+
+
+def evaluate(params, data: FieldData, cfg: FieldTrainConfig) -> dict:
+    """Validation metrics per hand and overall, on fixed q0 and z draws (the same every call)."""
+    params = _one_device(params)
+    accs = [{} for _ in data.grasps]
+    for h, batch, key, mask in val_batches(data, cfg):
+        r = jax.device_get(eval_step(params, batch, jax.random.fold_in(key, 1), jnp.asarray(mask),
+                                     cfg=model_config(cfg)))
+        accs[h] = {k: accs[h].get(k, 0.0) + float(v) for k, v in r.items()}
+    out = {g.hand: _finish(a) for g, a in zip(data.grasps, accs)}
+    tot = {}
+    for a in accs:
+        tot = {k: tot.get(k, 0.0) + a.get(k, 0.0) for k in set(tot) | set(a)}
     out["all"] = _finish(tot)
     return out
 
