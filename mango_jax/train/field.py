@@ -280,10 +280,7 @@ def evaluate(params, data: FieldData, cfg: FieldTrainConfig) -> dict:
                                      cfg=model_config(cfg)))
         accs[h] = {k: accs[h].get(k, 0.0) + float(v) for k, v in r.items()}
     out = {g.hand: _finish(a) for g, a in zip(data.grasps, accs)}
-    tot = {}
-    for a in accs:
-        tot = {k: tot.get(k, 0.0) + a.get(k, 0.0) for k in set(tot) | set(a)}
-    out["all"] = _finish(tot)
+    out["all"] = _finish({k: sum(a.get(k, 0.0) for a in accs) for k in set().union(*accs)})
     return out
 
 
