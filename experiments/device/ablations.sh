@@ -11,7 +11,8 @@
 # Returns (at most 8 files):
 #   ablations.tgz        runs/ablations without checkpoints and releases (configs, metrics, training
 #                        rows, eval results, table2.md): here `tar xzf ablations.tgz -C runs`
-#   release_<v>.msgpack  releases whose evaluation is not finished: runs/ablations/<v>/release.msgpack
+#   release_<v>.msgpack  releases whose evaluation is not finished (RELEASES=1: every selected
+#                        variant's; MAXREL, default 3, of them): runs/ablations/<v>/release.msgpack
 #   ckpt_<v>.tgz.part*   the latest checkpoint of a training that did not finish:
 #                        `cat ckpt_<v>.tgz.part* | tar xz -C runs/ablations/<v>/train`
 #   device.txt, logs.tgz
@@ -28,7 +29,7 @@ finish() {
   cp $A/table2.md $L/ 2>/dev/null
   tar czf $OUT/ablations.tgz --exclude=checkpoints --exclude=checkpoints.damaged --exclude='*.msgpack' -C runs ablations
   # releases still needed by an unfinished evaluation, then an unfinished training's checkpoint
-  python3 - $A "$VARIANTS" > /tmp/abl_state.txt <<'P'
+  python3 - $A "$VARIANTS" "${RELEASES:-0}" > /tmp/abl_state.txt <<'P'
 import sys
 from pathlib import Path
 from mango_jax.eval import ablations as A, table1, table2 as T2
@@ -37,14 +38,14 @@ if (out / "config.json").is_file():
     cfg = T2.resolve_config(out)
     for v in A.select(sys.argv[2]):
         d, rel = out / v.name, T2.release_path(out, v.name)
-        if rel.is_file() and table1.missing_jobs(A.eval_config(v, cfg.eval, rel), d / "eval"):
+        if rel.is_file() and (sys.argv[3] == "1" or table1.missing_jobs(A.eval_config(v, cfg.eval, rel), d / "eval")):
             print("release", v.name)
         elif not rel.is_file() and (d / "train" / "checkpoints").is_dir():
             print("ckpt", v.name)
 P
   n=0
   while read -r kind v; do
-    if [ "$kind" = release ] && [ $n -lt 3 ]; then cp $A/$v/release.msgpack $OUT/release_$v.msgpack; n=$((n + 1)); fi
+    if [ "$kind" = release ] && [ $n -lt ${MAXREL:-3} ]; then cp $A/$v/release.msgpack $OUT/release_$v.msgpack; n=$((n + 1)); fi
     if [ "$kind" = ckpt ] && [ ! -e $OUT/ckpt.done ]; then
       last=$(ls $A/$v/train/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -1)
       tar czf - -C $A/$v/train checkpoints/$last | split -b 15M - $OUT/ckpt_$v.tgz.part

@@ -17,7 +17,12 @@ P="mango_jax/data/gaussians/g64 mango_jax/data/gaussians/g128 mango_jax/data/gau
 F="mango_jax/data/field_model.msgpack mango_jax/data/robot_encoder_nokin.msgpack
    experiments/results/field_v2/robot_encoder_nokin.msgpack"
 S="experiments/results/field_v2"
+# ABL=1 (ablations.sh, which reads the primitive variants): only the caches, the record and the sheets.
+Q="experiments/results/fidelity.json experiments/results/gaussians_sheet.png
+   experiments/results/gaussians_variants_sheet.png experiments/results/graspdata_baseline
+   experiments/results/graspdata_candidates"
 [ "${FIELD:-0}" = 1 ] && OUTP="$P $F" || OUTP="$P $S"
+[ "${ABL:-0}" = 1 ] && OUTP="$Q $S"
 case "${1:-}" in
   out)  for p in $OUTP; do [ -e "$p" ] && mkdir -p "$A/$(dirname "$p")" && mv "$p" "$A/$p"; done ;;
   # back: whatever either kind of `out` moved; a folder merges into one that is there
@@ -26,6 +31,6 @@ case "${1:-}" in
           if [ -d "$A/$p" ] && [ -d "$p" ]; then cp -a "$A/$p/." "$p/" && rm -rf "$A/$p"; else mv "$A/$p" "$p"; fi
         done ;;
   list) for p in $OUTP; do [ -e "$p" ] && du -sh "$p"; done; exit 0 ;;
-  *) echo "usage: [FIELD=1] bash experiments/device/aside.sh out|back|list" >&2; exit 2 ;;
+  *) echo "usage: [FIELD=1 | ABL=1] bash experiments/device/aside.sh out|back|list" >&2; exit 2 ;;
 esac
 echo "tracked files missing from the checkout: $(git status --short | grep -c '^ D' || true)"
