@@ -151,6 +151,9 @@ def test_ordering_notes_name_the_pairs_the_paper_orders_otherwise():
     notes = T2.ordering_notes(t)        # the paper has nokin 89.14 above meshfit 84.16
     assert len(notes) == 1 and notes[0].startswith("cmap.test seen avg (c): meshfit 55.0 above nokin 50.0")
     assert "val contact err 1.5" in notes[0] and "no oracle run" in notes[0]
+    # a synthesis-only pass (judged later, elsewhere) has no judge to order by
+    assert T2.ordering_notes(dict(t, backends=[])) == []
+    assert "| full | " not in T2.markdown(dict(t, backends=[], unseen=["sharpawave"]))
 
 
 def test_eval_phase_waits_for_a_release(tmp_path):

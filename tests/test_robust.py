@@ -189,6 +189,25 @@ def test_a_nominal_failure_is_never_robust(robust_c):
     np.testing.assert_array_equal(c.evaluated[1], first)
     with pytest.raises(ValueError, match="prune must be"):
         sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", variants=(), prune="all")
+    # labels already judged: the nominal rollouts are skipped, the robust labels are the same
+    k = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2,
+                            variants=variants.by_name(",".join(names)), prune="cascade",
+                            nominal_success=r.nominal.success)
+    assert k.nominal is None and k.summary()["nominal"] == int(r.nominal.success.sum())
+    np.testing.assert_array_equal(k.robust, full)
+    np.testing.assert_array_equal(k.evaluated, c.evaluated)
+    # given labels decide: a grasp called a failure is never run, nor robust
+    told = r.nominal.success.copy()
+    told[0] = False
+    k0 = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2,
+                             variants=variants.by_name(names[0]), prune=True, nominal_success=told)
+    assert not k0.evaluated[0, 0] and not k0.robust[0]
+    np.testing.assert_array_equal(k0.robust[1:], first[1:])
+    for bad, msg in ((r.nominal.success[:-1], "expected bool"), (r.nominal.success.astype(int), "expected bool")):
+        with pytest.raises(ValueError, match=msg):
+            sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", prune=True, nominal_success=bad)
+    with pytest.raises(ValueError, match="needs prune"):
+        sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nominal_success=r.nominal.success)
     # a failing variant vetoes: robust under the empty set of variants is the nominal success
     e = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2, variants=())
     np.testing.assert_array_equal(e.robust, e.nominal.success)

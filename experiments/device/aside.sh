@@ -10,7 +10,7 @@ P="mango_jax/data/gaussians/g64 mango_jax/data/gaussians/g128 mango_jax/data/gau
    mango_jax/data/gaussians/mesh_fitted mango_jax/data/gaussians/point_cloud
    experiments/results/fidelity.json experiments/results/gaussians_sheet.png
    experiments/results/gaussians_variants_sheet.png experiments/results/graspdata_baseline
-   experiments/results/graspdata_candidates"
+   experiments/results/graspdata_candidates experiments/results/ablations_e10"
 # A staged field run (experiments/results/field_v2: the v2 encoder pair and the checkpoint, about 27 MB)
 # travels only to the call that resumes it, FIELD=1, which moves the package's v1 field release and
 # nokin encoder and the staged nokin encoder (that run reads none of them) out instead.
@@ -20,7 +20,7 @@ S="experiments/results/field_v2"
 # ABL=1 (ablations.sh, which reads the primitive variants): only the caches, the record and the sheets.
 Q="experiments/results/fidelity.json experiments/results/gaussians_sheet.png
    experiments/results/gaussians_variants_sheet.png experiments/results/graspdata_baseline
-   experiments/results/graspdata_candidates"
+   experiments/results/graspdata_candidates experiments/results/ablations_e10"
 [ "${FIELD:-0}" = 1 ] && OUTP="$P $F" || OUTP="$P $S"
 [ "${ABL:-0}" = 1 ] && OUTP="$Q $S"
 case "${1:-}" in

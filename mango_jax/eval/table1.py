@@ -93,8 +93,9 @@ def add_robust(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True) ->
         if not missing or str(arrays["sim_config"]) != sim_signature():
             continue
         for b in missing:
+            # the file's nominal labels stand: only the variants run, on its successes
             rr = sim.evaluate_robust(hand, obj, arrays["q"], backend=b, nthread=cfg.nthread or None,
-                                     prune="cascade")
+                                     prune="cascade", nominal_success=arrays[f"success_{b}"].astype(bool))
             arrays[f"robust_{b}"] = rr.robust
         buf = io.BytesIO()
         np.savez(buf, **arrays)

@@ -348,7 +348,10 @@ def table_rows(t: dict) -> tuple[list[str], list[list[str]]]:
 
 def ordering_notes(t: dict) -> list[str]:
     """Where the variants' seen-average order on the first split (first judge) differs from the
-    paper's: each such pair, with the field errors and oracle ceilings that explain it."""
+    paper's: each such pair, with the field errors and oracle ceilings that explain it. None
+    before any judge has run (a synthesis-only pass: backends empty)."""
+    if not t["splits"] or not t["backends"]:
+        return []
     s, b = t["splits"][0], t["backends"][0]
     ours, paper = {}, {}
     for name, v in t["variants"].items():

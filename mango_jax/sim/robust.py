@@ -20,24 +20,27 @@ from mango_jax.sim.scene import Scene, make_scene
 class RobustResult:
     """Robust success of a batch of B grasps under V variants (``sim.variants``).
 
-    nominal: the nominal test's SimResult; variants: the V variant names; results: their
+    nominal: the nominal test's SimResult (None when its labels were given, ``nominal_success``
+    of :func:`evaluate_robust`); nominal_success [B] bool: its labels; variants: the V variant names; results: their
     SimResults (each over all B grasps; with ``prune`` only the nominal successes were run, with
     ``prune="cascade"`` only the grasps that held under the nominal and every earlier variant;
     the others read as failures); success [V, B] bool per variant; robust [B] = nominal success
     AND every variant's success; evaluated [V, B]: which grasps each variant actually ran;
     seconds: wall time of the nominal test, then of each variant (scene build + rollout).
     """
-    nominal: SimResult
+    nominal: SimResult | None
     variants: tuple
     results: tuple
     success: np.ndarray
     robust: np.ndarray
     evaluated: np.ndarray
     seconds: tuple = ()
+    nominal_success: np.ndarray | None = None
 
     def summary(self) -> dict:
         n = int(len(self.robust))
-        return dict(n=n, nominal=int(self.nominal.success.sum()), robust=int(self.robust.sum()),
+        nominal = self.nominal.success if self.nominal is not None else self.nominal_success
+        return dict(n=n, nominal=int(nominal.sum()), robust=int(self.robust.sum()),
                     robust_rate=float(self.robust.mean()),
                     per_variant={v: int(s.sum()) for v, s in zip(self.variants, self.success)})
 
@@ -62,7 +65,7 @@ def _pruned_result(r: SimResult, keep: np.ndarray, B: int) -> SimResult:
 
 def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
                     cfg: SimConfig = SimConfig(), nthread: int | None = None,
-                    prune: bool | str = False) -> RobustResult:
+                    prune: bool | str = False, nominal_success: np.ndarray | None = None) -> RobustResult:
     """Robust success (``benchmark.md`` 7): the nominal test (``cfg``) and every variant of
     ``variants`` (default :data:`ROBUST_VARIANTS`) on the batch q [B, Q]; robust = success
     under all of them. hand, obj as for :func:`evaluate` (names, Hand / ObjectMesh; a Scene as
@@ -72,7 +75,9 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
     prune="cascade" also drops a grasp once a variant fails it (same robust labels, fewer
     rollouts; per-variant counts then cover only the grasps each variant ran, ``evaluated``).
     On MJX the data variants reuse the nominal scene's compilation; shape variants compile
-    their own (one per hand each)."""
+    their own (one per hand each). nominal_success [B] bool: the nominal labels of these q, already
+    judged (a result file's ``success_<backend>``): the nominal rollouts are skipped (needs prune;
+    the result's ``nominal`` is then None)."""
     variants = variants_lib.ROBUST_VARIANTS if variants is None else tuple(variants)
     if isinstance(hand, Scene):
         nominal_scene = hand
@@ -85,21 +90,34 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
         nominal_scene = make_scene(hand, obj, cfg)
     t0 = time.perf_counter()
     q = check_inputs(nominal_scene, q)
-    dirs = closing_directions_np(nominal_scene, q)
-    nom = evaluate(nominal_scene, None, q, backend=backend, nthread=nthread, directions=dirs)
-    seconds = [time.perf_counter() - t0]
     B = len(q)
     if prune not in (False, True, "cascade"):
         raise ValueError(f"prune must be False, True or 'cascade', got {prune!r}")
-    keep = nom.success.copy() if prune else np.ones(B, bool)
+    dirs = closing_directions_np(nominal_scene, q)
+    if nominal_success is not None:
+        nominal_success = np.asarray(nominal_success)
+        if nominal_success.shape != (B,) or nominal_success.dtype != bool:
+            raise ValueError(f"nominal_success: expected bool [{B}] (the labels of these q), got "
+                             f"{nominal_success.dtype} {nominal_success.shape}")
+        if not prune:
+            raise ValueError("nominal_success needs prune=True or 'cascade' (without the nominal "
+                             "rollouts there is no nominal SimResult to return)")
+        nom, nom_success = None, nominal_success
+    else:
+        nom = evaluate(nominal_scene, None, q, backend=backend, nthread=nthread, directions=dirs)
+        nom_success = nom.success
+    seconds = [time.perf_counter() - t0]
+    keep = nom_success.copy() if prune else np.ones(B, bool)
     results, evaluated = [], []
     for v in variants:
         t0 = time.perf_counter()
         if not keep.any():
-            r = _pruned_result(SimResult(*(np.zeros((0,) + x.shape[1:], x.dtype) for x in
-                                           (nom.success, nom.displacement, nom.contact_count,
-                                            nom.penetration, nom.diverged, nom.directions)),
-                                         backend=nom.backend), keep, B)
+            r = _pruned_result(SimResult(
+                success=np.zeros(0, bool), displacement=np.zeros(0, np.float32),
+                contact_count=np.zeros(0, np.int32), penetration=np.zeros(0, np.float32),
+                diverged=np.zeros(0, bool),
+                directions=np.zeros((0,) + dirs.shape[1:], dirs.dtype),
+                backend=nom.backend if nom is not None else backend), keep, B)
         else:
             sc = variant_scene(hand, obj, v, cfg)
             r = evaluate(sc, None, q[keep], backend=backend, nthread=nthread, directions=dirs[keep])
@@ -111,8 +129,8 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
             keep = keep & r.success
         seconds.append(time.perf_counter() - t0)
     success = (np.stack([r.success for r in results]) if results else np.zeros((0, B), bool))
-    robust = nom.success & np.all(success, 0)
-    return RobustResult(nominal=nom, variants=tuple(v.name for v in variants), results=tuple(results),
+    robust = nom_success & np.all(success, 0)
+    return RobustResult(nominal=nom, nominal_success=nom_success, variants=tuple(v.name for v in variants), results=tuple(results),
                         success=success, robust=robust,
                         evaluated=np.stack(evaluated) if evaluated else np.zeros((0, B), bool),
                         seconds=tuple(seconds))
