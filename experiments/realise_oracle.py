@@ -230,7 +230,8 @@ def main(argv=None):
         v = ablations.get(args.variant)
         cfg = ablations.eval_config(v, ablations_eval_base(), "").realise
         cfg = dataclasses.replace(cfg, **parse_set(args.set))
-        prims_all = fd.load_primitives(objects, v.objects, args.primitives_root, v.g)
+        prims_all = fields.with_sigma_floor(fd.load_primitives(objects, v.objects, args.primitives_root, v.g),
+                                            dict(v.train).get("data.sigma_floor", 0.0))
     else:
         cfg = RealiseConfig(**parse_set(args.set))
         prims_all = fd.load_primitives(objects, root=args.primitives_root)

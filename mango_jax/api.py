@@ -62,6 +62,7 @@ def synthesize(model, hm: handmodel.HandModel, prims: fields.PrimitiveSet, key: 
     cfg = cfg or RealiseConfig(field=model.cfg.fields)
     if prims.mu.ndim != 2 or prims.mu.shape[-1] != 3:
         raise ValueError(f"prims must be one object's PrimitiveSet with mu [G, 3], got {prims.mu.shape}")
+    prims = fields.with_sigma_floor(prims, model.cfg.data.sigma_floor)   # as the model was trained
     k0, kz = jax.random.split(key)
     q0 = jax.vmap(lambda k: handmodel.initial_q(k, hm, prims, model.cfg.data.init))(jax.random.split(k0, n))
     z = jax.random.normal(kz, (n, model.cfg.net.dz))

@@ -69,6 +69,19 @@ def primitive_set(prims, label: str = "primitives", expect_g: int | None = None)
                         normal=jnp.asarray(prims.normals, jnp.float32))
 
 
+def with_sigma_floor(prims: PrimitiveSet, floor: float) -> PrimitiveSet:
+    """``prims`` with every standard deviation raised to at least ``floor`` (m; 0 = unchanged).
+
+    A thickness floor for the field: splatting fits plates a fraction of a millimetre thick, so
+    along the normal M grows by one per 0.3 mm of offset; the floor bounds that steepness while
+    keeping the centres, orientations and normals. The release records it (``data.sigma_floor``)
+    and ``synthesize`` applies it, so training targets and realisation read the same primitives.
+    """
+    if not floor:
+        return prims
+    return prims.replace(sigma=jnp.maximum(prims.sigma, jnp.asarray(floor, prims.sigma.dtype)))
+
+
 def stack(sets: list[PrimitiveSet]) -> PrimitiveSet:
     """[PrimitiveSet] of one G -> one PrimitiveSet with a leading object axis [O, G, ...]."""
     return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *sets)

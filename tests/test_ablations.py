@@ -42,6 +42,9 @@ def test_registry_configs_per_variant():
         c = A.train_config(A.get(f"g{g}"), base)
         assert c.data.primitives_g == g and c.fields == "mahalanobis" and c.encoder == "full"
         assert fd.config_primitives_path("o", c.data).parent.name == f"g{g}"
+    for mm in (2, 5):      # the thickness floors keep the Gaussians and the field kind
+        c = A.train_config(A.get(f"floor{mm}mm"), base)
+        assert c.data.sigma_floor == mm / 1000 and c.data.objects == "gaussians" and c.fields == "mahalanobis"
     assert [v.name for v in A.select("g512,full")] == ["full", "g512"]
     with pytest.raises(ValueError, match="unknown ablation variant"):
         A.get("nope")

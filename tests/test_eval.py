@@ -9,7 +9,7 @@ import jax
 import numpy as np
 import pytest
 
-from mango_jax import api, hands
+from mango_jax import api, fields, hands
 from mango_jax.hands import handmodel
 from mango_jax.eval import table1
 from mango_jax.optim import RealiseConfig
@@ -43,6 +43,27 @@ def test_synthesize_compiles_once_per_hand_and_respects_limits(release):
     for q in qs:
         hands.check_q(hand, q)                                # joints inside their limits
     assert not np.allclose(qs[0], qs[1])
+
+
+def test_synthesize_applies_the_release_sigma_floor(release):
+    """A release trained with data.sigma_floor realises on the floored primitives, whatever the
+    caller passes: the same grasps as the floor-free model given floored primitives."""
+    fm = T.load_release(release)
+    floored = fm.replace(cfg=dataclasses.replace(fm.cfg, data=dataclasses.replace(fm.cfg.data, sigma_floor=0.003)))
+    hm = handmodel.hand_model("barrett")
+    cfg = RealiseConfig(steps=4)
+    synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
+    prims = api.load_primitives("contactdb+cube_medium")
+    assert float(prims.sigma.min()) < 0.003                  # the fits are thinner than the floor
+    thick = fields.with_sigma_floor(prims, 0.003)
+    assert float(thick.sigma.min()) == pytest.approx(0.003)
+    np.testing.assert_array_equal(np.asarray(thick.mu), np.asarray(prims.mu))
+    q_a, m_a = synth(floored, hm, prims, jax.random.key(0), n=3, cfg=cfg)
+    q_b, m_b = synth(fm, hm, thick, jax.random.key(0), n=3, cfg=cfg)
+    np.testing.assert_allclose(np.asarray(q_a), np.asarray(q_b), atol=1e-6)
+    np.testing.assert_allclose(np.asarray(m_a), np.asarray(m_b), rtol=1e-5, atol=1e-6)
+    q_c, _ = synth(fm, hm, prims, jax.random.key(0), n=3, cfg=cfg)
+    assert not np.allclose(np.asarray(q_c), np.asarray(q_a))   # the floor changes the grasps
 
 
 def test_table1_run_resumes_and_tabulates(release, tmp_path):

@@ -165,6 +165,19 @@ def test_release_round_trip_and_bad_releases(tmp_path, data):
         T.load_release(tmp_path / "missing.msgpack")
 
 
+def test_sigma_floor_thickens_the_training_primitives(data):
+    thick = T.load_data(dataclasses.replace(TINY, data=dataclasses.replace(TINY.data, sigma_floor=0.002)))
+    assert float(data.prims.sigma.min()) < 0.002 and float(thick.prims.sigma.min()) == pytest.approx(0.002)
+    np.testing.assert_array_equal(np.asarray(thick.prims.sigma), np.maximum(np.asarray(data.prims.sigma), np.float32(0.002)))
+    assert thick.data_hash != data.data_hash          # a run with another floor never resumes this one
+    # the floor bounds the field's steepness along the normal: 5 mm off the face reads M <= 2.5
+    j = int(jnp.argmin(data.prims.sigma[0, :, 0]))    # the thinnest plate of the first object
+    p = data.prims.mu[0, j:j + 1] + 0.005 * data.prims.normal[0, j:j + 1]
+    one = jax.tree_util.tree_map(lambda a: a[0], thick.prims)
+    assert float(fields.field(p, one)[0, j]) <= 2.5 + 1e-4
+    assert float(fields.field(p, jax.tree_util.tree_map(lambda a: a[0], data.prims))[0, j]) > 5.0
+
+
 def test_config_errors_come_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="batch_size must be > 0"):
         T.train(dataclasses.replace(TINY, batch_size=0), tmp_path / "x", progress=False)
@@ -172,6 +185,8 @@ def test_config_errors_come_before_any_work(tmp_path):
         T.train(dataclasses.replace(TINY, stop_at_step=-1), tmp_path / "x", progress=False)
     with pytest.raises(ValueError, match="valid: \\('mahalanobis', 'euclidean'\\)"):
         T.validate(dataclasses.replace(TINY, fields="cosine"))
+    with pytest.raises(ValueError, match="sigma_floor=-0.001 must be >= 0"):
+        T.validate(dataclasses.replace(TINY, data=dataclasses.replace(TINY.data, sigma_floor=-0.001)))
     with pytest.raises(ValueError, match="unknown config key 'net.width'"):
         config.apply_overrides(TINY, ["net.width=3"])
     assert not (tmp_path / "x").exists()

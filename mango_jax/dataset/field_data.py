@@ -57,6 +57,9 @@ class FieldDataConfig:
     # another G reads ``<primitives_root>/g<G>/`` (python -m mango_jax gaussians budgets).
     primitives_g: int = 0
     primitives_root: str = ""         # folder of the primitive sets ("" = the package's)
+    # Every primitive's sigma raised to at least this (m) before targets, network inputs and the
+    # realisation see it (fields.with_sigma_floor); 0 = the primitives as fitted (the paper).
+    sigma_floor: float = 0.0
 
 
 def primitives_dir(kind: str = "gaussians", root: Path | str | None = None, g: int = 0) -> Path:

@@ -49,6 +49,11 @@ def _g(g: int) -> Variant:
                    f"accuracy against cost)", g=g)
 
 
+def _floor(mm: int) -> Variant:
+    return Variant(f"floor{mm}mm", f"full model with every Gaussian's sigma raised to at least {mm} mm "
+                   f"(a thickness floor for the Mahalanobis field)", train=(("data.sigma_floor", mm / 1000),))
+
+
 VARIANTS: dict[str, Variant] = {v.name: v for v in (
     Variant("full", "MANGO-Grasp: Mahalanobis fields on G = 256 splatting-fitted Gaussians, "
             "encoder with L_kin", paper=PAPER["full"]),
@@ -65,6 +70,10 @@ VARIANTS: dict[str, Variant] = {v.name: v for v in (
     Variant("meshfit", "Q6: mesh-fitted primitives (curvature-adaptive samples, quadric fits)",
             objects="meshfit", paper=PAPER["meshfit"]),
     _g(64), _g(128), _g(512),
+    # Not the paper's: the splatting fits are plates ~0.3 mm thick, so the field along the normal
+    # is steep (the 10-epoch Table II ordered the variants by primitive thickness); these keep the
+    # Gaussians and raise every sigma to a floor (fields.with_sigma_floor).
+    _floor(2), _floor(5),
 )}
 ALIASES = {"g256": "full"}     # G = 256 is the full model
 

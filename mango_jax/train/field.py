@@ -97,6 +97,8 @@ def validate(cfg: FieldTrainConfig) -> FieldTrainConfig:
         raise ValueError(f"config data.objects={cfg.data.objects!r}; valid: {sorted(fd.OBJECT_KINDS)}")
     if cfg.data.primitives_g < 0:
         raise ValueError(f"config data.primitives_g={cfg.data.primitives_g} must be >= 0 (0 = committed G)")
+    if not cfg.data.sigma_floor >= 0:
+        raise ValueError(f"config data.sigma_floor={cfg.data.sigma_floor} must be >= 0 (metres; 0 = off)")
     if cfg.encoder not in ENCODERS and not Path(cfg.encoder).is_file():
         raise ValueError(f"config encoder={cfg.encoder!r}: neither {sorted(ENCODERS)} nor a release file")
     if cfg.net.d % cfg.net.heads:
@@ -136,8 +138,8 @@ def load_data(cfg: FieldTrainConfig) -> FieldData:
     names = check_split_hands(list(cfg.train_hands) or assets.split_hands(cfg.hands_split),
                               cfg.hands_split, "unseen hands are never trained on")
     objects = check_object_names(list(cfg.train_objects) or assets.split_objects(fd.TRAIN_SPLIT))
-    prims = fd.load_primitives(objects, cfg.data.objects, cfg.data.primitives_root or None,
-                               cfg.data.primitives_g)
+    prims = fields.with_sigma_floor(fd.load_primitives(objects, cfg.data.objects, cfg.data.primitives_root or None,
+                                                       cfg.data.primitives_g), cfg.data.sigma_floor)
     hms = [handmodel.hand_model(n) for n in names]
     grasps = [fd.load_hand_grasps(hm, objects, cfg.data) for hm in hms]
     enc_cfg, enc_params = pretrain.load_release(encoder_path(cfg))
@@ -302,7 +304,7 @@ def model_config(cfg: FieldTrainConfig) -> FieldTrainConfig:
     runs that differ only there (a resumed run's time limit, another encoder release or primitive
     set of the same G: ablation variants) share one compilation."""
     d = FieldTrainConfig()
-    data = dataclasses.replace(d.data, init=cfg.data.init)
+    data = dataclasses.replace(d.data, init=cfg.data.init, sigma_floor=cfg.data.sigma_floor)
     return dataclasses.replace(cfg, data=data, **{k: getattr(d, k) for k in _RESUMABLE | _NOT_TRACED})
 
 
