@@ -23,6 +23,9 @@
 set -uo pipefail
 source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 END=${END:-560}; VARIANTS=${VARIANTS:-}; A=runs/ablations
+# E10=1: the committed 10-epoch Table II's settings (experiments/results/ablations_e10: cmap.test,
+# seed 0, synthesis only; judged on a CPU with `ablations run --phase eval --config.eval.backends=c`)
+[ "${E10:-0}" = 1 ] && ABL_ARGS="--config.train.epochs=10 --config.train.eval_every=1000 --config.eval.splits=cmap.test --config.eval.seeds=0 --config.eval.backends= ${ABL_ARGS:-}"
 t0=$(date +%s)
 L=/tmp/logs; mkdir -p $L $A
 finish() {
