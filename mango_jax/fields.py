@@ -77,6 +77,8 @@ def with_sigma_floor(prims: PrimitiveSet, floor: float) -> PrimitiveSet:
     keeping the centres, orientations and normals. The release records it (``data.sigma_floor``)
     and ``synthesize`` applies it, so training targets and realisation read the same primitives.
     """
+    if not (np.isfinite(floor) and floor >= 0):
+        raise ValueError(f"sigma floor {floor!r} must be a finite number of metres >= 0 (0 = off)")
     if not floor:
         return prims
     return prims.replace(sigma=jnp.maximum(prims.sigma, jnp.asarray(floor, prims.sigma.dtype)))

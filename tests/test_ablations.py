@@ -156,7 +156,13 @@ def test_ordering_notes_name_the_pairs_the_paper_orders_otherwise():
     assert "val contact err 1.5" in notes[0] and "no oracle run" in notes[0]
     # a synthesis-only pass (judged later, elsewhere) has no judge to order by
     assert T2.ordering_notes(dict(t, backends=[])) == []
-    assert "| full | " not in T2.markdown(dict(t, backends=[], unseen=["sharpawave"]))
+    # its table still has one row per variant: the training columns, no success cells
+    unjudged = dict(t, backends=[], unseen=["sharpawave"])
+    for v in unjudged["variants"].values():
+        v["train"] = dict(final_val={"l_reg": 0.5, "contact_err": 1.5}, wall_s=60.0, steps_per_s=40.0)
+    _, rows = T2.table_rows(unjudged)
+    assert [r[0] for r in rows] == ["full", "nokin", "meshfit"] and {r[1] for r in rows} == {"-"}
+    assert rows[0][2:4] == ["-", "-"] and rows[0][4] == "1.0" and rows[0][6].startswith("0.5000")
 
 
 def test_eval_phase_waits_for_a_release(tmp_path):

@@ -58,7 +58,8 @@ def test_synthesize_applies_the_release_sigma_floor(release):
     thick = fields.with_sigma_floor(prims, 0.003)
     assert float(thick.sigma.min()) == pytest.approx(0.003)
     np.testing.assert_array_equal(np.asarray(thick.mu), np.asarray(prims.mu))
-    q_a, m_a = synth(floored, hm, prims, jax.random.key(0), n=3, cfg=cfg)
+    # through for_jit, as table1 calls it: the reduced static config keeps the floor
+    q_a, m_a = synth(T.for_jit(floored), hm, prims, jax.random.key(0), n=3, cfg=cfg)
     q_b, m_b = synth(fm, hm, thick, jax.random.key(0), n=3, cfg=cfg)
     np.testing.assert_allclose(np.asarray(q_a), np.asarray(q_b), atol=1e-6)
     np.testing.assert_allclose(np.asarray(m_a), np.asarray(m_b), rtol=1e-5, atol=1e-6)

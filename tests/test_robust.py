@@ -13,6 +13,7 @@ import pytest
 
 from mango_jax import hands, objects, sim
 from mango_jax.sim import hand_hulls, mjx_batch, variants
+from mango_jax.sim import robust as robust_mod
 
 from tests.committed import round_q
 
@@ -170,7 +171,7 @@ def test_robust_is_nominal_and_every_variant(robust_c):
     assert s["robust"] == int(r.robust.sum()) and set(s["per_variant"]) == set(r.variants)
 
 
-def test_a_nominal_failure_is_never_robust(robust_c):
+def test_a_nominal_failure_is_never_robust(robust_c, monkeypatch):
     q, r = robust_c
     assert not r.nominal.success[-1] and not r.robust[-1]
     # pruned: the variants run only on nominal successes, same robust labels
@@ -189,10 +190,16 @@ def test_a_nominal_failure_is_never_robust(robust_c):
     np.testing.assert_array_equal(c.evaluated[1], first)
     with pytest.raises(ValueError, match="prune must be"):
         sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", variants=(), prune="all")
-    # labels already judged: the nominal rollouts are skipped, the robust labels are the same
+    # labels already judged: the nominal rollouts are skipped (one evaluate call per variant, none
+    # for the nominal scene), the robust labels are the same
+    calls = []
+    real = robust_mod.evaluate
+    monkeypatch.setattr(robust_mod, "evaluate", lambda sc, *a, **kw: calls.append(sc.cfg) or real(sc, *a, **kw))
     k = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", nthread=2,
                             variants=variants.by_name(",".join(names)), prune="cascade",
                             nominal_success=r.nominal.success)
+    assert len(calls) == len(names)
+    monkeypatch.undo()
     assert k.nominal is None and k.summary()["nominal"] == int(r.nominal.success.sum())
     np.testing.assert_array_equal(k.robust, full)
     np.testing.assert_array_equal(k.evaluated, c.evaluated)
@@ -203,6 +210,10 @@ def test_a_nominal_failure_is_never_robust(robust_c):
                              variants=variants.by_name(names[0]), prune=True, nominal_success=told)
     assert not k0.evaluated[0, 0] and not k0.robust[0]
     np.testing.assert_array_equal(k0.robust[1:], first[1:])
+    # every label a failure: no rollout at all, nothing robust
+    none = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", variants=variants.by_name(names[0]),
+                               prune="cascade", nominal_success=np.zeros(len(q), bool))
+    assert not none.robust.any() and not none.evaluated.any() and none.results[0].backend == "c"
     for bad, msg in ((r.nominal.success[:-1], "expected bool"), (r.nominal.success.astype(int), "expected bool")):
         with pytest.raises(ValueError, match=msg):
             sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", prune=True, nominal_success=bad)

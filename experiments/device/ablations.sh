@@ -11,8 +11,9 @@
 # Returns (at most 8 files):
 #   ablations.tgz        runs/ablations without checkpoints and releases (configs, metrics, training
 #                        rows, eval results, table2.md): here `tar xzf ablations.tgz -C runs`
-#   release_<v>.msgpack  releases whose evaluation is not finished (RELEASES=1: every selected
-#                        variant's; MAXREL, default 3, of them): runs/ablations/<v>/release.msgpack
+#   release_<v>.msgpack  releases whose evaluation is not finished (RELEASES=1, exactly "1": every
+#                        selected variant's; at most MAXREL, default 3, and at most 5 less the
+#                        checkpoint's parts): runs/ablations/<v>/release.msgpack
 #   ckpt_<v>.tgz.part*   the latest checkpoint of a training that did not finish:
 #                        `cat ckpt_<v>.tgz.part* | tar xz -C runs/ablations/<v>/train`
 #   device.txt, logs.tgz
@@ -46,16 +47,20 @@ if (out / "config.json").is_file():
         elif not rel.is_file() and (d / "train" / "checkpoints").is_dir():
             print("ckpt", v.name)
 P
+  # the device returns 8 files: ablations.tgz, logs.tgz, device.txt, the checkpoint's parts, then
+  # releases in what is left (at most MAXREL)
+  read -r kind v < <(grep '^ckpt ' /tmp/abl_state.txt)
+  if [ -n "${v:-}" ]; then
+    last=$(ls $A/$v/train/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -1)
+    tar czf - -C $A/$v/train checkpoints/$last | split -b 15M - $OUT/ckpt_$v.tgz.part
+  fi
+  room=$(( 5 - $(ls $OUT | grep -c '\.tgz\.part') )); max=${MAXREL:-3}
+  [[ "$max" =~ ^[0-9]+$ ]] || { echo "MAXREL=$max is not a number; using 3"; max=3; }
+  [ $max -lt $room ] || max=$room
   n=0
   while read -r kind v; do
-    if [ "$kind" = release ] && [ $n -lt ${MAXREL:-3} ]; then cp $A/$v/release.msgpack $OUT/release_$v.msgpack; n=$((n + 1)); fi
-    if [ "$kind" = ckpt ] && [ ! -e $OUT/ckpt.done ]; then
-      last=$(ls $A/$v/train/checkpoints | grep -E '^[0-9]+$' | sort -n | tail -1)
-      tar czf - -C $A/$v/train checkpoints/$last | split -b 15M - $OUT/ckpt_$v.tgz.part
-      touch $OUT/ckpt.done
-    fi
-  done < /tmp/abl_state.txt
-  rm -f $OUT/ckpt.done
+    if [ $n -lt $max ]; then cp $A/$v/release.msgpack $OUT/release_$v.msgpack; n=$((n + 1)); fi
+  done < <(grep '^release ' /tmp/abl_state.txt)
   tar czf $OUT/logs.tgz -C /tmp logs
   echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
 }

@@ -22,6 +22,7 @@ Q="experiments/results/fidelity.json experiments/results/gaussians_sheet.png
    experiments/results/gaussians_variants_sheet.png experiments/results/graspdata_baseline
    experiments/results/graspdata_candidates experiments/results/ablations_e10"
 [ "${FIELD:-0}" = 1 ] && OUTP="$P $F" || OUTP="$P $S"
+[ "${ABL:-0}" = 1 ] && [ "${FIELD:-0}" = 1 ] && { echo "aside.sh: ABL=1 and FIELD=1 exclude each other" >&2; exit 2; }
 [ "${ABL:-0}" = 1 ] && OUTP="$Q $S"
 case "${1:-}" in
   out)  for p in $OUTP; do [ -e "$p" ] && mkdir -p "$A/$(dirname "$p")" && mv "$p" "$A/$p"; done ;;

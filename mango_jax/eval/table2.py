@@ -51,7 +51,8 @@ class AblationConfig:
 # Eval keys whose change keeps finished results valid: more files or judges, or speed only.
 _EVAL_FREE = {"splits", "hands", "seeds", "objects_limit", "backends", "nthread", "robust", "release"}
 # What must match the full model for the base training config to be a fair base.
-_FULL_KEYS = {"fields": "mahalanobis", "encoder": "full", "data.objects": "gaussians", "data.primitives_g": 0}
+_FULL_KEYS = {"fields": "mahalanobis", "encoder": "full", "data.objects": "gaussians", "data.primitives_g": 0,
+              "data.sigma_floor": 0.0}
 
 
 def variant_dir(out: Path, name: str) -> Path:
@@ -322,7 +323,8 @@ def table_rows(t: dict) -> tuple[list[str], list[list[str]]]:
     rows = []
     for name, v in t["variants"].items():
         first = True
-        for b in t["backends"]:
+        # before any judge (a synthesis-only pass) one row still shows the training columns
+        for b in t["backends"] or ["-"]:
             for key in ("nominal", "robust"):
                 cells = [v["summary"].get(f"{s}|{b}|{key}", {}).get(h) for s, h in cols]
                 if key == "robust" and not any(cells):

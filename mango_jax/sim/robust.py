@@ -12,7 +12,7 @@ from mango_jax import objects as objects_lib
 from mango_jax.sim import variants as variants_lib
 from mango_jax.sim.config import SimConfig, SimResult
 from mango_jax.sim.controller import check_inputs, closing_directions_np
-from mango_jax.sim.judge import evaluate
+from mango_jax.sim.judge import default_backend, evaluate
 from mango_jax.sim.scene import Scene, make_scene
 
 
@@ -117,7 +117,8 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
                 contact_count=np.zeros(0, np.int32), penetration=np.zeros(0, np.float32),
                 diverged=np.zeros(0, bool),
                 directions=np.zeros((0,) + dirs.shape[1:], dirs.dtype),
-                backend=nom.backend if nom is not None else backend), keep, B)
+                backend=nom.backend if nom is not None else
+                (default_backend() if backend == "auto" else backend)), keep, B)
         else:
             sc = variant_scene(hand, obj, v, cfg)
             r = evaluate(sc, None, q[keep], backend=backend, nthread=nthread, directions=dirs[keep])

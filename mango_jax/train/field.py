@@ -97,7 +97,7 @@ def validate(cfg: FieldTrainConfig) -> FieldTrainConfig:
         raise ValueError(f"config data.objects={cfg.data.objects!r}; valid: {sorted(fd.OBJECT_KINDS)}")
     if cfg.data.primitives_g < 0:
         raise ValueError(f"config data.primitives_g={cfg.data.primitives_g} must be >= 0 (0 = committed G)")
-    if not cfg.data.sigma_floor >= 0:
+    if not (math.isfinite(cfg.data.sigma_floor) and cfg.data.sigma_floor >= 0):
         raise ValueError(f"config data.sigma_floor={cfg.data.sigma_floor} must be >= 0 (metres; 0 = off)")
     if cfg.encoder not in ENCODERS and not Path(cfg.encoder).is_file():
         raise ValueError(f"config encoder={cfg.encoder!r}: neither {sorted(ENCODERS)} nor a release file")
@@ -304,14 +304,17 @@ def model_config(cfg: FieldTrainConfig) -> FieldTrainConfig:
     runs that differ only there (a resumed run's time limit, another encoder release or primitive
     set of the same G: ablation variants) share one compilation."""
     d = FieldTrainConfig()
-    data = dataclasses.replace(d.data, init=cfg.data.init, sigma_floor=cfg.data.sigma_floor)
+    data = dataclasses.replace(d.data, init=cfg.data.init)
     return dataclasses.replace(cfg, data=data, **{k: getattr(d, k) for k in _RESUMABLE | _NOT_TRACED})
 
 
 def for_jit(fm: "FieldModel") -> "FieldModel":
     """``fm`` with its static parts reduced to what compiled code reads (model_config, no
-    metadata): releases of one architecture then share a compilation of ``api.synthesize``."""
-    return fm.replace(cfg=model_config(fm.cfg), meta_json="{}")
+    metadata) and the primitives' sigma floor (``synthesize`` applies it): releases of one
+    architecture and floor then share a compilation of ``api.synthesize``."""
+    cfg = model_config(fm.cfg)
+    cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, sigma_floor=fm.cfg.data.sigma_floor))
+    return fm.replace(cfg=cfg, meta_json="{}")
 
 
 # ------------------------------------------------------------------------------------ loop
@@ -550,6 +553,7 @@ def predict_field(fm: FieldModel, hm: handmodel.HandModel, prims: fields.Primiti
     With ``p_star`` [N, 3] (grasp-state keypoints) z is read as posterior noise, i.e. the field is
     the model's reconstruction of that grasp; without it z is a prior sample N(0, I).
     """
+    prims = fields.with_sigma_floor(prims, fm.cfg.data.sigma_floor)   # as trained (idempotent)
     enc = RobotEncoder(fm.enc_cfg)
     net = FieldNet(fm.cfg.net)
     p0 = handmodel.keypoints(hm, q0)
