@@ -3,6 +3,8 @@
 # same command every call, each within the machine's idle window after the last:
 #   run(command="ENCODER=1 END=580 bash experiments/device/field_long.sh", carry=[".whl_slim"])   # first
 #   run(command="END=580 bash experiments/device/field_long.sh", carry=[".whl_slim"])             # next
+# TRAIN_ARGS: extra trainer overrides (e.g. "--config.data.sigma_floor=0.002"); pass the same on every
+# call, since a resumed run must match its saved config (train.check_resumable refuses otherwise).
 # First call (ENCODER=1): the robot encoder v2 pair (encoders.sh), then the field model with the new
 # encoder starts in a detached process (it outlives the call while the machine stays held). Every
 # call waits until END s, then returns the metrics, a release exported from the latest checkpoint
@@ -59,7 +61,7 @@ fi
 if ! running && [ ! -f $WD/done ]; then
   echo "field: starting at $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
   XLA_PYTHON_CLIENT_MEM_FRACTION=0.6 setsid nohup python3 -m mango_jax train --workdir $WD --no-progress \
-    --config.epochs=150 --config.eval_every=6000 --config.ckpt_every=2000 > $WD.log 2>&1 < /dev/null &
+    --config.epochs=150 --config.eval_every=6000 --config.ckpt_every=2000 ${TRAIN_ARGS:-} > $WD.log 2>&1 < /dev/null &
   sleep 5
 fi
 while running && [ $(left) -gt 45 ]; do
