@@ -154,6 +154,12 @@ def test_ordering_notes_name_the_pairs_the_paper_orders_otherwise():
     notes = T2.ordering_notes(t)        # the paper has nokin 89.14 above meshfit 84.16
     assert len(notes) == 1 and notes[0].startswith("cmap.test seen avg (c): meshfit 55.0 above nokin 50.0")
     assert "val contact err 1.5" in notes[0] and "no oracle run" in notes[0]
+    # robust cells get their own row under the nominal one
+    robust = dict(t, unseen=["sharpawave"], variants={"full": dict(v("full", 60.0), train=dict(
+        final_val=None, wall_s=None, steps_per_s=None))})
+    robust["variants"]["full"]["summary"]["cmap.test|c|robust"] = cell(20.0)
+    _, rows = T2.table_rows(robust)
+    assert [r[1] for r in rows] == ["c", "c, robust"] and rows[1][2].startswith("20.0")
     # a synthesis-only pass (judged later, elsewhere) has no judge to order by
     assert T2.ordering_notes(dict(t, backends=[])) == []
     # its table still has one row per variant: the training columns, no success cells

@@ -293,7 +293,7 @@ def table(out: str | Path, cfg: AblationConfig | None = None) -> dict:
                         cell[u] = _avg(res, [u], split, b, key)
                     s_pg = [res[(h, split, b)]["s_per_grasp"] for h in seen + unseen if (h, split, b) in res]
                     cell["s_per_grasp"] = float(np.mean(s_pg)) if s_pg else None
-                    summary[f"{split}|{b}|{key or 'nominal'}"] = cell
+                    summary[f"{split}|{b}|{key.rstrip('_') or 'nominal'}"] = cell
         result[v.name] = dict(description=v.description, objects=v.objects, g=v.g, fields=tcfg.fields,
                               encoder=tcfg.encoder, paper=v.paper, train=training_stats(out, v.name),
                               released=release_path(out, v.name).is_file(), summary=summary,
