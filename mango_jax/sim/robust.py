@@ -29,18 +29,17 @@ class RobustResult:
     seconds: wall time of the nominal test, then of each variant (scene build + rollout).
     """
     nominal: SimResult | None
+    nominal_success: np.ndarray
     variants: tuple
     results: tuple
     success: np.ndarray
     robust: np.ndarray
     evaluated: np.ndarray
     seconds: tuple = ()
-    nominal_success: np.ndarray | None = None
 
     def summary(self) -> dict:
         n = int(len(self.robust))
-        nominal = self.nominal.success if self.nominal is not None else self.nominal_success
-        return dict(n=n, nominal=int(nominal.sum()), robust=int(self.robust.sum()),
+        return dict(n=n, nominal=int(self.nominal_success.sum()), robust=int(self.robust.sum()),
                     robust_rate=float(self.robust.mean()),
                     per_variant={v: int(s.sum()) for v, s in zip(self.variants, self.success)})
 
@@ -131,7 +130,8 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
         seconds.append(time.perf_counter() - t0)
     success = (np.stack([r.success for r in results]) if results else np.zeros((0, B), bool))
     robust = nom_success & np.all(success, 0)
-    return RobustResult(nominal=nom, nominal_success=nom_success, variants=tuple(v.name for v in variants), results=tuple(results),
+    return RobustResult(nominal=nom, nominal_success=nom_success, variants=tuple(v.name for v in variants),
+                        results=tuple(results),
                         success=success, robust=robust,
                         evaluated=np.stack(evaluated) if evaluated else np.zeros((0, B), bool),
                         seconds=tuple(seconds))
