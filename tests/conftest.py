@@ -7,6 +7,13 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 
+# One persistent XLA compilation cache for the whole suite (both xdist workers and the CLI
+# subprocesses the tests start inherit it): many files compile the same programs (MJX rollouts,
+# the field model's steps, synthesize) in separate processes, and on a 2-core CPU those
+# compilations are most of the suite's time. Entries are keyed by the program and the versions,
+# so a stale one is never used; an explicit $JAX_COMPILATION_CACHE_DIR wins.
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(REPO / ".pytest_cache" / "jax"))
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 os.environ.setdefault("MANGO_HANDS", str(REPO / "hands_mjcf"))
 if "MANGO_ASSETS" not in os.environ:
     from mango_jax import assets
@@ -17,3 +24,4 @@ if "MANGO_ASSETS" not in os.environ:
             if root.is_dir():
                 os.environ["MANGO_ASSETS"] = str(root)
                 break
+

@@ -131,12 +131,27 @@ def test_driver_runs_two_variants_resumes_and_tabulates(tmp_path, capsys):
                          "sim": {"success_rate": 0.5, "success_rate_q_star": 1.0}}]}
     (out / "nokin" / "oracle.json").write_text(json.dumps(oracle))   # realise_oracle.py --variant's record
     assert T2.table(out)["variants"]["nokin"]["oracle"]["success"] == 50.0
-    record = tmp_path / "rec.json"
-    assert cli.ablations_main(["table", "--out", str(out), "--record", str(record)]) == 0
+    # robust labels in the files (table1.add_robust's key) give nokin a robust row (labels set by
+    # hand here: this checks the tabulation, not the judge)
+    arrays = dict(np.load(f))
+    arrays["robust_c"] = np.array([True, False])
+    np.savez(f, **arrays)
+    robust = T2.table(out)["variants"]["nokin"]["summary"]["cmap.test|c|robust"]["seen_avg"]
+    assert robust["mean"] == pytest.approx(50.0) and robust["n_hands"] == 1
+    assert T2.table(out)["variants"]["full"]["summary"]["cmap.test|c|robust"]["seen_avg"] is None
+    record, fig = tmp_path / "rec.json", tmp_path / "fig" / "curves.png"
+    fig.parent.mkdir()
+    assert cli.ablations_main(["table", "--out", str(out), "--record", str(record), "--figure", str(fig)]) == 0
     md = capsys.readouterr().out
     assert "| full | c |" in md and "| nokin | c |" in md and "89.14 / 77.53" in md
+    # the robust row follows its variant's nominal row, which names it; only nokin has one
+    assert md.count("|  | c, robust | 50.0 +- 0.0 (1/3 hands) |") == 1
+    assert md.index("| nokin | c |") < md.index("| c, robust |")
     rec = json.loads(record.read_text())
-    assert len(rec["rows"]) == 2 and all(len(r) == len(rec["columns"]) for r in rec["rows"])
+    assert len(rec["rows"]) == 3 and all(len(r) == len(rec["columns"]) for r in rec["rows"])
+    # the picture goes where it is asked for, once
+    assert fig.stat().st_size > 1000 and not (out / "curves.png").exists()
+    assert cli.ablations_main(["table", "--out", str(out)]) == 0
     assert (out / "curves.png").stat().st_size > 1000
 
 

@@ -263,10 +263,17 @@ def test_mjx_batch_of_two_objects_gives_each_its_labels(res_mjx, batch, before):
     _assert_as_before(r_cube, before[(HAND, OBJ)]["mjx"])
     _assert_as_before(r_8, ref["mjx"])
     np.testing.assert_allclose(r_cube.penetration, res_mjx[0].penetration, rtol=0, atol=1e-6)
-    n1 = sim.mjx_compile_count()      # three scenes, another split of the batch: no new compilation
-    sim.evaluate_many(scenes[::-1] + scenes[:1], [q8[:2], batch[:2], np.concatenate([batch[2:], q8[2:]])],
-                      backend="mjx")
+    # three scenes, another split of the batch, and phases of another length (the step count is
+    # data): no new compilation
+    n1 = sim.mjx_compile_count()
+    short = sim.SimConfig(close_time=0.02, push_time=0.02)
+    brief = [sim.make_scene(HAND, OBJ, short), sim.make_scene(HAND, OBJ_8HULLS, short)]
+    r = sim.evaluate_many(brief[::-1] + brief[:1], [q8[:2], batch[:2], np.concatenate([batch[2:], q8[2:]])],
+                          backend="mjx")
     assert sim.mjx_compile_count() == n1
+    # 4 steps per phase (0.14 s in all) where the protocol has 7 s: the object the far hand
+    # (row 1 of the cube's batch) never holds has moved centimetres, not metres
+    assert r[1].displacement[1] < 0.5 and r_cube.displacement[1] > 1.0
     with pytest.raises(ValueError, match="one hand"):
         sim.evaluate_many([scenes[0], sim.make_scene("allegro", OBJ)], [batch, batch], backend="mjx")
     with pytest.raises(ValueError, match="2 scenes need as many"):

@@ -115,7 +115,7 @@ def ablations_main(argv: list[str] | None = None) -> int:
                    help="run: seconds kept before the deadline for the release export")
     p.add_argument("--markdown", default=None, help="also write the table to this file")
     p.add_argument("--record", default=None, help="also write the table as a JSON record (make results)")
-    p.add_argument("--figure", default=None, help="also write the validation curves to this PNG")
+    p.add_argument("--figure", default=None, help="write the validation curves to this PNG instead of OUT/curves.png")
     p.add_argument("--device", default=None, help="the machine, for the record (default: the training devices)")
     p.add_argument("--no-progress", action="store_true")
     args, rest = p.parse_known_args(argv)
@@ -149,9 +149,7 @@ def ablations_main(argv: list[str] | None = None) -> int:
         print(md)
         atomic_write(out / "table2.md", md + "\n")
         atomic_write(out / "table2.json", json.dumps(t, indent=1) + "\n")
-        T2.plot_curves(t, out / "curves.png")
-        if args.figure:
-            T2.plot_curves(t, args.figure)
+        T2.plot_curves(t, args.figure or out / "curves.png")   # one picture, where it is asked for
         if args.markdown:
             atomic_write(Path(args.markdown), md + "\n")
         if args.record:

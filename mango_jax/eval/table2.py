@@ -16,7 +16,7 @@ Layout of ``out``::
     <variant>/release.msgpack   exported once training has finished
     <variant>/eval/             Table I result files of the release
     <variant>/oracle.json       optional: experiments/realise_oracle.py --variant <variant>
-    table2.md, table2.json, curves.png
+    table2.md, table2.json, curves.png (or the --figure file instead)
 
     python -m mango_jax ablations run --out runs/ablations [--variants full,euclidean] [--config.KEY=V]
     python -m mango_jax ablations table --out runs/ablations [--markdown F --record F --figure F]

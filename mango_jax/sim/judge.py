@@ -28,6 +28,12 @@ def _result(raw: dict, dirs, cfg: SimConfig, backend: str) -> SimResult:
                      directions=np.asarray(dirs, np.int8), backend=backend)
 
 
+def empty_result(n_joints: int, cfg: SimConfig, backend: str) -> SimResult:
+    """A SimResult of zero grasps, with the dtypes and shapes :func:`_result` gives any batch."""
+    raw = {"com": np.zeros((0, 2, 3)), "bad": np.zeros(0, bool), "ncon": np.zeros(0), "pen": np.zeros(0)}
+    return _result(raw, np.zeros((0, n_joints)), cfg, backend)
+
+
 def _directions(scene: Scene, q: np.ndarray, directions) -> np.ndarray:
     """The protocol's closing directions [B, J], or a checked override."""
     if directions is None:

@@ -12,7 +12,7 @@ from mango_jax import objects as objects_lib
 from mango_jax.sim import variants as variants_lib
 from mango_jax.sim.config import SimConfig, SimResult
 from mango_jax.sim.controller import check_inputs, closing_directions_np
-from mango_jax.sim.judge import default_backend, evaluate
+from mango_jax.sim.judge import default_backend, empty_result, evaluate
 from mango_jax.sim.scene import Scene, make_scene
 
 
@@ -111,12 +111,8 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
     for v in variants:
         t0 = time.perf_counter()
         if not keep.any():
-            r = _pruned_result(SimResult(
-                success=np.zeros(0, bool), displacement=np.zeros(0, np.float32),
-                contact_count=np.zeros(0, np.int32), penetration=np.zeros(0, np.float32),
-                diverged=np.zeros(0, bool),
-                directions=np.zeros((0,) + dirs.shape[1:], dirs.dtype),
-                backend=nom.backend if nom is not None else
+            r = _pruned_result(empty_result(
+                dirs.shape[1], cfg, nom.backend if nom is not None else
                 (default_backend() if backend == "auto" else backend)), keep, B)
         else:
             sc = variant_scene(hand, obj, v, cfg)
