@@ -118,6 +118,7 @@ bench: $(STAMP)
 	$(BIN)/python -m experiments.bench_sim --object contactdb+cube_medium --batches 1024,4096 --out runs/bench_sim.json
 	$(BIN)/python -m experiments.bench_gaussians --n 4 --batch 0 --json runs/bench_gaussians.json
 	$(BIN)/python -m experiments.bench_synth --out runs/bench_synth.json
+	$(BIN)/python -m experiments.bench_field_fused
 
 # Regenerate experiments/RESULTS.md's record blocks from the committed JSON records.
 results: $(STAMP)

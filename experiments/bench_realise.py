@@ -6,6 +6,8 @@
 Times ``jax.jit(mango_jax.synthesize)`` with the committed release and the default RealiseConfig:
 the first call (compilation included) and then the best of ``--repeats`` calls on new keys.
 Prints one JSON line per (hand, batch): grasps/s, ms per batch, compile s, device.
+``--reference-field`` times the field as it was computed before the fused form (R^T (p - mu) by
+einsum, then the norm), to measure what that change bought; run each arm in its own process.
 """
 from __future__ import annotations
 
@@ -17,6 +19,17 @@ import jax
 
 import mango_jax as mj
 from mango_jax.assets import fileio
+
+
+def einsum_field(points, prims, kind="mahalanobis", eps=1e-12):
+    """mango_jax.fields.field before the fused form (the same values to float rounding)."""
+    import jax.numpy as jnp
+    if kind == "mahalanobis":
+        d = points[:, None, :] - prims.mu[None]
+        u = jnp.einsum("gji,ngj->ngi", prims.rot, d) / prims.sigma[None]
+    else:
+        u = points[:, None, :] - prims.mu[None]
+    return jnp.sqrt(jnp.sum(jnp.square(u), axis=-1) + eps)
 
 
 def bench(fm, hm, prims, batch: int, repeats: int) -> dict:
@@ -41,9 +54,14 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--out", default=None)
     p.add_argument("--record", default=None, help="also write a results record (eval.records) here")
+    p.add_argument("--reference-field", action="store_true",
+                   help="time the einsum field of before the fused form instead of fields.field")
     p.add_argument("--device-note", default="", help="the record's device text, after the device kind")
     a = p.parse_args(argv)
     batches = [int(b) for b in a.batches.split(",") if b]
+    if a.reference_field:      # before anything is traced (jit caches the traced functions)
+        from mango_jax import fields
+        fields.field = einsum_field
     if a.out:
         fileio.ensure_writable(a.out, "--out", is_dir=False)
     fm = mj.load_field_model()
@@ -71,7 +89,8 @@ def main(argv=None) -> int:
             device=f"{dev.device_kind} ({dev.platform}){', ' + a.device_note if a.device_note else ''}",
             columns=cols, rows=[[r["hand"], r["batch"], r["grasps_per_s"], r["ms_per_batch"],
                                  r["first_call_s"]] for r in rows],
-            numbers=dict(rows=rows), note=f"object {a.object}, best of {a.repeats} calls after the first")
+            numbers=dict(rows=rows), note=f"object {a.object}, best of {a.repeats} calls after the first"
+            + (", the einsum field of before the fused form" if a.reference_field else ""))
     return 0
 
 

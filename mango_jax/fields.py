@@ -102,13 +102,20 @@ def field(points: jax.Array, prims: PrimitiveSet, kind: str = "mahalanobis",
     mahalanobis: |R_j^T (p_i - mu_j) / sigma_j| (in sigma units); euclidean: |p_i - mu_j| (m).
     ``eps`` inside the square root keeps the gradient finite at M = 0.
     """
+    # Written out over the three axes: elementwise [N, G] terms, which XLA fuses into one pass.
+    # local_coords' einsum runs as a batched matmul and materialises [N, G, 3] arrays in the
+    # forward and the backward pass; this form is the same arithmetic, 2.7x faster for the value
+    # and gradient on a CPU (RESULTS.md, "The fused field").
+    d = [points[:, None, j] - prims.mu[None, :, j] for j in range(3)]          # 3 x [N, G]
     if kind == "mahalanobis":
-        u = local_coords(points, prims) / prims.sigma[None]
+        w = prims.rot / prims.sigma[:, None, :]          # [G, 3, 3]: column k of R_j over sigma_jk
+        m2 = sum(jnp.square(d[0] * w[None, :, 0, k] + d[1] * w[None, :, 1, k] + d[2] * w[None, :, 2, k])
+                 for k in range(3))
     elif kind == "euclidean":
-        u = points[:, None, :] - prims.mu[None]
+        m2 = sum(jnp.square(x) for x in d)
     else:
         raise ValueError(f"unknown field kind {kind!r}; valid: {KINDS}")
-    return jnp.sqrt(jnp.sum(jnp.square(u), axis=-1) + eps)
+    return jnp.sqrt(m2 + eps)
 
 
 def normal_offsets(points: jax.Array, prims: PrimitiveSet, m: jax.Array) -> jax.Array:

@@ -25,3 +25,15 @@ if "MANGO_ASSETS" not in os.environ:
                 os.environ["MANGO_ASSETS"] = str(root)
                 break
 
+
+
+# The slowest files first. `make test` runs two xdist workers with --dist loadfile, which hands
+# whole files out in collection order; alphabetically the two slowest (the MJX simulation tests
+# and the synthesiser's) came last, so one worker ran them alone while the other sat idle.
+_SLOW_FIRST = ("test_sim.py", "test_synth.py", "test_distributed.py", "test_field_model.py",
+               "test_graspdata.py", "test_realise.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(_SLOW_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))    # stable: the rest keep their order

@@ -2,9 +2,17 @@
 # Run: run(command="bash experiments/device/bench_realise.sh", carry=[".whl_slim"])
 # Synthesis speed (field network + realisation, no simulation) of the package's release on the
 # device's GPU: experiments/bench_realise.py, batches 100 and 1000 (HANDS, default all four).
+# REF=1 first times the einsum field of before the fused form (bench_realise_ref.json), on the
+# same card, so the two arms compare.
 set -uo pipefail
 source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 t0=$(date +%s)
-timeout ${TL:-240} python3 experiments/bench_realise.py --hands ${HANDS:-barrett,allegro,shadowhand,sharpawave} \
+H=${HANDS:-barrett,allegro,shadowhand,sharpawave}
+if [ "${REF:-0}" = 1 ]; then
+  python3 -m experiments.bench_field_fused --batch 1000 2>&1 | grep '^{' | tee $OUT/field_fused.json
+  timeout ${TL_REF:-150} python3 experiments/bench_realise.py --hands $H --batches ${BATCHES:-1000,100} \
+    --reference-field --out $OUT/bench_realise_ref.json 2>&1 | grep -v Warn | tee $OUT/bench_realise_ref.log
+fi
+timeout ${TL:-240} python3 experiments/bench_realise.py --hands $H \
   --batches ${BATCHES:-1000,100} --out $OUT/bench_realise.json 2>&1 | grep -v Warn | tee $OUT/bench_realise.log
 echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt

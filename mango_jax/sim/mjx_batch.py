@@ -146,8 +146,8 @@ def _object_static(name: str) -> bool:
 # included. object_model checks that a scene of such a config has exactly the static fields of
 # the hand's template, so a field that did change a static one would raise, not recompile
 # silently.
-DATA_FIELDS = ("timestep", "close_time", "push_time", "impratio", "joint_kp", "joint_armature", "joint_force_limit",
-               "gain_scaling", "damping_ratio", "wrist_kp_lin", "wrist_kp_rot",
+DATA_FIELDS = ("timestep", "close_time", "push_time", "impratio", "joint_kp", "joint_armature",
+               "joint_force_limit", "gain_scaling", "damping_ratio", "wrist_kp_lin", "wrist_kp_rot",
                "wrist_armature_lin", "wrist_armature_rot", "friction", "density", "push_scale",
                "success_dist", "outer_frac", "inner_frac", "n_surface_points")
 
