@@ -22,7 +22,7 @@ install: $(STAMP)
 # file's tests kept on one worker so its module fixtures are built once.
 TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=25
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=25
 
 demo: $(STAMP)
 	$(BIN)/python -m mango_jax demo --object $(DEMO_OBJECT) --out runs

@@ -13,7 +13,6 @@ REPO = Path(__file__).resolve().parent.parent
 # compilations are most of the suite's time. Entries are keyed by the program and the versions,
 # so a stale one is never used; an explicit $JAX_COMPILATION_CACHE_DIR wins.
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(REPO / ".pytest_cache" / "jax"))
-os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 os.environ.setdefault("MANGO_HANDS", str(REPO / "hands_mjcf"))
 if "MANGO_ASSETS" not in os.environ:
     from mango_jax import assets
@@ -27,9 +26,10 @@ if "MANGO_ASSETS" not in os.environ:
 
 
 
-# The slowest files first. `make test` runs two xdist workers with --dist loadfile, which hands
-# whole files out in collection order; alphabetically the two slowest (the MJX simulation tests
-# and the synthesiser's) came last, so one worker ran them alone while the other sat idle.
+# The slowest files first. `make test` runs two xdist workers with --dist loadfile
+# --no-loadscope-reorder, which hands whole files out in collection order (xdist's default order,
+# most tests first, sent the one-test multi-process file last); alphabetically the two slowest
+# (the MJX simulation tests and the synthesiser's) came last, so one worker ran them alone.
 _SLOW_FIRST = ("test_sim.py", "test_synth.py", "test_distributed.py", "test_field_model.py",
                "test_graspdata.py", "test_realise.py")
 

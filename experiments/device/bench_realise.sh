@@ -9,7 +9,7 @@ source experiments/device/setup.sh   # wheels, paths, assets (when carried), dev
 t0=$(date +%s)
 H=${HANDS:-barrett,allegro,shadowhand,sharpawave}
 if [ "${REF:-0}" = 1 ]; then
-  python3 -m experiments.bench_field_fused --batch 1000 2>&1 | grep '^{' | tee $OUT/field_fused.json
+  timeout 120 python3 -m experiments.bench_field_fused --batch 1000 2>&1 | grep '^{' | tee $OUT/field_fused.json
   timeout ${TL_REF:-150} python3 experiments/bench_realise.py --hands $H --batches ${BATCHES:-1000,100} \
     --reference-field --out $OUT/bench_realise_ref.json 2>&1 | grep -v Warn | tee $OUT/bench_realise_ref.log
 fi
