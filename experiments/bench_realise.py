@@ -24,9 +24,9 @@ from mango_jax.assets import fileio
 def einsum_field(points, prims, kind="mahalanobis", eps=1e-12):
     """mango_jax.fields.field before the fused form (the same values to float rounding)."""
     import jax.numpy as jnp
+    from mango_jax import fields
     if kind == "mahalanobis":
-        d = points[:, None, :] - prims.mu[None]
-        u = jnp.einsum("gji,ngj->ngi", prims.rot, d) / prims.sigma[None]
+        u = fields.local_coords(points, prims) / prims.sigma[None]
     else:
         u = points[:, None, :] - prims.mu[None]
     return jnp.sqrt(jnp.sum(jnp.square(u), axis=-1) + eps)

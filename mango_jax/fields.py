@@ -104,7 +104,7 @@ def field(points: jax.Array, prims: PrimitiveSet, kind: str = "mahalanobis",
     """
     # Written out over the three axes: elementwise [N, G] terms, which XLA fuses into one pass.
     # local_coords' einsum runs as a batched matmul and materialises [N, G, 3] arrays in the
-    # forward and the backward pass; this form is the same arithmetic, 2.7x faster for the value
+    # forward and the backward pass; this form is the same arithmetic, 3x faster for the value
     # and gradient on a CPU (RESULTS.md, "The fused field").
     d = [points[:, None, j] - prims.mu[None, :, j] for j in range(3)]          # 3 x [N, G]
     if kind == "mahalanobis":

@@ -141,9 +141,9 @@ def _object_static(name: str) -> bool:
 # impratio in mjx.Option, servo gains, damping, armature and force limits in the actuator and
 # dof arrays, friction in geom_friction, mass through the density) or through host-side code
 # (initial state, push force, success test, closing directions; the phase durations through the
-# step count, an argument). Configs that differ only in these share one compilation: the rollout is compiled for the config with these fields at their
-# defaults (compile_config) and reads their values from the model, the number of steps per phase
-# included. object_model checks that a scene of such a config has exactly the static fields of
+# step count, an argument). Configs that differ only in these share one compilation: the rollout
+# is compiled for the config with these fields at their defaults (compile_config) and reads their
+# values from the model, the number of steps per phase included. object_model checks that a scene of such a config has exactly the static fields of
 # the hand's template, so a field that did change a static one would raise, not recompile
 # silently.
 DATA_FIELDS = ("timestep", "close_time", "push_time", "impratio", "joint_kp", "joint_armature",
