@@ -4,8 +4,8 @@
 
 Times jit(vmap(value_and_grad)) of L_guide's core (mean relu(log1p M - log1p M^)) over a batch of
 N = 256 keypoints near the object's surface, with ``mango_jax.fields.field`` and with
-``bench_realise.einsum_field`` (the code before), and prints both and their largest relative
-difference. The end-to-end figure is ``bench_realise.py`` with and without ``--reference-field``.
+``bench_realise.einsum_field`` (the code before), and prints both, their largest relative
+difference and each one's largest relative error to the field in float64. The end-to-end figure is ``bench_realise.py`` with and without ``--reference-field``.
 """
 from __future__ import annotations
 
@@ -46,10 +46,22 @@ def main(argv=None) -> int:
         out[name] = round(1e3 * best, 2)
         vals[name] = jax.vmap(lambda q, f=f: f(q, prims))(pts)
     rel = float(jnp.max(jnp.abs(vals["fused"] - vals["einsum"]) / (vals["einsum"] + 1e-6)))
+    # which arm is off when they differ: each against the field in float64 on the host (a GPU may
+    # run float32 matmuls, the einsum's form, in TF32)
+    ref = _field64(np.asarray(pts, np.float64), prims)
+    err = {k: float(np.max(np.abs(np.asarray(v, np.float64) - ref) / (ref + 1e-6))) for k, v in vals.items()}
     print(json.dumps(dict(object=a.object, batch=a.batch, device=jax.devices()[0].device_kind,
                           ms_einsum=out["einsum"], ms_fused=out["fused"],
-                          speedup=round(out["einsum"] / out["fused"], 2), max_rel_diff=rel)))
+                          speedup=round(out["einsum"] / out["fused"], 2), max_rel_diff=rel,
+                          max_rel_err_einsum=err["einsum"], max_rel_err_fused=err["fused"])))
     return 0
+
+
+def _field64(pts: np.ndarray, prims) -> np.ndarray:
+    """The Mahalanobis field in float64: pts [B, N, 3] -> [B, N, G]."""
+    mu, rot, sig = (np.asarray(x, np.float64) for x in (prims.mu, prims.rot, prims.sigma))
+    u = np.einsum("gji,bngj->bngi", rot, pts[:, :, None, :] - mu) / sig
+    return np.sqrt(np.sum(u * u, axis=-1) + 1e-12)
 
 
 def _timed(fn, *args) -> float:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import jax
@@ -78,7 +79,7 @@ def run_demo(out: Path, object_name: str, hand_names: list[str], n: int = 4, see
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(argv if argv is not None else __import__("sys").argv[1:])
+    argv = list(argv if argv is not None else sys.argv[1:])
     keypoints = bool(argv) and argv[0] == "keypoints"
     if keypoints:
         argv.pop(0)
@@ -94,12 +95,23 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("-n", type=int, default=4, help="grasps per hand (default 4)")
     args = p.parse_args(argv)
     obj = args.object or assets.split_objects("cmap.test")[0]
-    if keypoints:
-        print(f"wrote {render_keypoints(Path(args.out) / 'demo' / 'keypoints.png', obj, args.seed)}")
-        return 0
-    if args.n < 1:
+    if not keypoints and args.n < 1:
         p.error(f"-n {args.n}: give at least one grasp")
-    names = (args.hands.split(",") if args.hands
-             else [assets.split_hands("seen")[0], assets.split_hands("unseen")[0]])
-    run_demo(Path(args.out) / "demo", obj, names, args.n, args.seed)
+    from mango_jax.assets.fileio import ensure_writable
+    from mango_jax.grasp import pipeline
+    from mango_jax.hands import HandError
+    out = Path(args.out) / "demo"
+    try:
+        ensure_writable(out, "demo output folder (--out)")
+        if keypoints:
+            print(f"wrote {render_keypoints(out / 'keypoints.png', obj, args.seed)}")
+            return 0
+        names = (args.hands.split(",") if args.hands
+                 else [assets.split_hands("seen")[0], assets.split_hands("unseen")[0]])
+        for name in names:     # every hand resolved before the first one's grasps
+            pipeline.resolve_hand(name, pipeline.cache_root(out / name))
+        run_demo(out, obj, names, args.n, args.seed)
+    except (pipeline.GraspError, HandError, ValueError, KeyError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     return 0

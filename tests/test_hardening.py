@@ -62,12 +62,16 @@ def _cases(tmp_path: Path, bad: Path):
         "data report": ["data", "report", "--report", str(bad / "r.md")],
         "data priors": ["data", "priors", "--out", str(bad)],
         "data baseline": ["data", "baseline", "--out", str(bad)],
+        "grasp --out": ["grasp", "--hand", str(urdf), "--object",
+                        str(handgen.box_object(tmp_path / "box.stl")), "--out", str(bad)],
+        "demo --out": ["demo", "--out", str(bad)],
     }
 
 
 CASES = ["assets download", "hands convert", "objects decompose", "sim --json", "sim --render",
          "pretrain --workdir", "train --workdir", "gaussians fit", "gaussians quality",
-         "gaussians sheet", "eval --out", "data data", "data report", "data priors", "data baseline"]
+         "gaussians sheet", "eval --out", "data data", "data report", "data priors", "data baseline",
+         "grasp --out", "demo --out"]
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -77,6 +81,22 @@ def test_unwritable_output_fails_first_naming_the_path(case, tmp_path, unwritabl
     err = capsys.readouterr().err
     assert "cannot write" in err and str(unwritable) in err, err
     assert "Traceback" not in err
+
+
+def test_read_only_folder_names_the_permissions_fix(tmp_path, monkeypatch):
+    """The read-only branch, which the fixture above cannot reach as root: the probe write fails
+    with EACCES and the error points at the folder's permissions."""
+    import errno
+    import tempfile
+
+    def denied(*a, **k):
+        raise PermissionError(errno.EACCES, "Permission denied")
+    monkeypatch.setattr(tempfile, "mkstemp", denied)
+    with pytest.raises(fileio.OutputPathError) as e:
+        fileio.ensure_writable(tmp_path / "out", "results folder")
+    assert str(e.value) == (f"cannot write the results folder at {tmp_path / 'out'} (Permission "
+                            f"denied); choose a writable location or fix the permissions of "
+                            f"{tmp_path / 'out'}")
 
 
 def test_missing_output_parents_are_created(tmp_path):
@@ -151,7 +171,29 @@ def test_data_priors_checks_every_hands_grasps_before_the_first_prior(tmp_path, 
 def test_render_index_beyond_the_batch_fails_before_simulating(capsys):
     assert _run(["sim", "--hand", "barrett", "--object", "contactdb+cube_medium",
                  "--grasps", str(FIXTURE_GRASPS), "--render", "5"]) == 2
-    assert "--render 5" in capsys.readouterr().err and "holds 1 grasps"
+    err = capsys.readouterr().err
+    assert "--render 5" in err and "holds 1 grasps" in err, err
+
+
+def test_sim_cli_q_outside_limits_names_the_row_and_its_value(tmp_path, capsys):
+    from mango_jax import hands
+    hand = hands.load_hand("barrett")
+    q = np.repeat(np.load(FIXTURE_GRASPS)["q"][:1], 3, axis=0)
+    k = int(np.argmax(hand.q_upper[6:] - hand.q_lower[6:])) + 6
+    q[2, k] = hand.q_upper[k] + 0.5                 # rows 0 and 1 are inside the limits
+    np.savez(tmp_path / "bad.npz", q=q)
+    assert _run(["sim", "--hand", "barrett", "--object", "contactdb+cube_medium", "--grasps",
+                 str(tmp_path / "bad.npz"), "--backend", "c"]) == 2
+    err = capsys.readouterr().err
+    assert f"row 2: joint {hand.joint_names[k]!r} (qpos index {k}) = {q[2, k]:.4f} outside" in err, err
+    assert "1 of 3 rows" in err and "project_q" in err and "Traceback" not in err
+
+
+def test_sim_json_into_missing_parents(tmp_path):
+    out = tmp_path / "a" / "b" / "r.json"
+    assert _run(["sim", "--hand", "barrett", "--object", "contactdb+cube_medium",
+                 "--grasps", str(FIXTURE_GRASPS), "--backend", "c", "--json", str(out)]) == 0
+    assert len(json.loads(out.read_text())["success"]) == len(np.load(FIXTURE_GRASPS)["q"])
 
 
 # ---------------------------------------------------------------------------- malformed files
@@ -189,11 +231,22 @@ def test_gaussians_and_dataset_npz_malformed(kind, tmp_path):
     assert isinstance(e.value, ValueError)   # old `except ValueError` clauses still catch it
 
 
-def test_gaussians_quality_on_a_malformed_fit_names_it(tmp_path, capsys):
-    p = _bad_npz(tmp_path, "text")
-    assert _run(["gaussians", "quality", "--fits", str(tmp_path)]) == 2
+@pytest.mark.parametrize("cmd", ["quality", "sheet", "fit"])
+def test_gaussians_malformed_fit_names_it(cmd, tmp_path, capsys):
+    """A damaged fit file in quality, sheet and a fit's resume check (the file counts as done)."""
+    stem = "text"
+    p = _bad_npz(tmp_path, stem)
+    argv = {"quality": ["quality", "--fits", str(tmp_path)],
+            "sheet": ["sheet", "--fits", str(tmp_path), "--png", str(tmp_path / "s.png")],
+            "fit": ["fit", str(handgen.box_object(tmp_path / "meshes" / f"{stem}.stl")),
+                    "--out", str(tmp_path), "--preset", "cpu"]}[cmd]
+    if cmd == "fit":
+        for rel in (f"{stem}.ply", f"mesh_fitted/{stem}.npz", f"point_cloud/{stem}.npz"):
+            (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+            (tmp_path / rel).write_text("x")
+    assert _run(["gaussians", *argv]) == 2
     err = capsys.readouterr().err
-    assert str(p) in err and "Traceback" not in err
+    assert str(p) in err and "not a readable .npz" in err and "Traceback" not in err, err
 
 
 def _nan_obj(path: Path):
@@ -252,6 +305,8 @@ def test_decompose_all_checks_every_mesh_before_any_coacd_run(tmp_path, monkeypa
     (["data", "baseline", "--config.n_per_object=0"], "n_per_object must be > 0"),
     (["eval", "run", "--config.n_per_object=0"], "n_per_object must be > 0"),
     (["gaussians", "fit", OBJ, "--config.select.budget=0"], "select.budget must be > 0"),
+    (["gaussians", "fit", OBJ, "--config.render.size=big"], "'render.size': cannot read 'big'"),
+    (["gaussians", "fit", OBJ, "--config.render=64"], "'render' is a group; set one of its fields"),
 ])
 def test_invalid_config_values_write_nothing(argv, says, tmp_path, capsys):
     out = tmp_path / "out"
@@ -454,6 +509,31 @@ def test_pretrain_sigint_saves_a_checkpoint_and_resumes(tmp_path, monkeypatch, p
         np.testing.assert_allclose(got[s], want[s], rtol=1e-5)
 
 
+def test_pretrain_resume_past_a_corrupted_latest_checkpoint(tmp_path, pretrain_full, capsys):
+    """A torn newest checkpoint: reported, moved to checkpoints.damaged/, the previous one
+    restores, and the finished run equals the unbroken one (parameters and every metrics row)."""
+    import jax
+    from mango_jax.train import pretrain as P
+    cfg, full = pretrain_full
+    work = tmp_path / "a"
+    P.train(P.apply_overrides(cfg, ["steps=5", "ckpt_every=3"]), work, progress=False)  # 3, 5
+    for f in (p for p in (work / "checkpoints" / "5").rglob("*") if p.is_file()):
+        f.write_bytes(b"\x00garbage")
+    capsys.readouterr()
+    rest = P.train(P.apply_overrides(cfg, ["ckpt_every=3"]), work, progress=False)
+    assert rest["resumed_from"] == 3 and rest["step"] == 6
+    err = capsys.readouterr().err
+    assert "checkpoint 5 could not be restored" in err and "Traceback" not in err
+    assert (work / "checkpoints.damaged" / "5").is_dir()
+    (_, pa, _), (_, pb, _) = P.load_checkpoint(work), P.load_checkpoint(full)
+    for x, y in zip(jax.tree_util.tree_leaves(pa), jax.tree_util.tree_leaves(pb)):
+        np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
+    got, want = _metric_rows(work), _metric_rows(full)
+    assert sorted(got) == [2, 4, 6]
+    for s in (2, 4, 6):
+        np.testing.assert_allclose(got[s], want[s], rtol=1e-5)
+
+
 def test_pretrain_resume_without_a_window_record_skips_the_partial_row(tmp_path, monkeypatch,
                                                                       pretrain_full):
     from mango_jax.train import pretrain as P
@@ -481,6 +561,13 @@ def test_unknown_object_is_a_message_not_a_quoted_key(argv, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "error: unknown object" in err or "error: object 'nope'" in err, err
     assert "all_objects" in err and 'error: "' not in err
+
+
+def test_demo_unknown_hand_fails_before_any_work(tmp_path, capsys):
+    assert _run(["demo", "--hands", "barrett,nohand", "-n", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--hand 'nohand': unknown hand 'nohand'" in err and "Traceback" not in err, err
+    assert not list((tmp_path / "demo").rglob("grasps.npz"))    # barrett's grasps never started
 
 
 def test_eval_unknown_hand_fails_before_any_work(tmp_path, capsys):

@@ -1,5 +1,6 @@
-"""A hand and an object made by the test (tests/handgen.py): glb meshes, a mimic coupling whose
-limits disagree, a box mesh; conversion, feasible sampling and ``mango grasp`` end to end."""
+"""A hand and an object made by the test (tests/handgen.py): glb / dae meshes, a mimic coupling whose
+limits disagree, a box mesh; conversion, feasible sampling, ``mango grasp`` end to end, the
+encoder's CLI on a hand outside the split, and ``gaussians fit`` / ``quality`` on a mesh path."""
 import json
 
 import jax
@@ -100,3 +101,67 @@ def test_mango_grasp_bad_inputs(tmp_path, capsys):
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "URDF" in err          # the hand is resolved first: a folder without a URDF
+
+
+def test_dae_hand_converts(tmp_path):
+    """COLLADA meshes (many published hands) convert like glb ones: trimesh reads them through
+    pycollada, a declared dependency."""
+    urdf = three_finger_hand(tmp_path / "urdf", mesh_ext="dae")
+    out = hands.convert(urdf, tmp_path / "converted" / "daehand")
+    assert len(json.loads((out / "hand.json").read_text())["converted_meshes"]) == 2
+    m = mujoco.MjModel.from_xml_path(str(out / "hand.xml"))
+    assert m.nmesh == 2 and m.nq == 12
+    np.testing.assert_allclose(m.mesh_vert.max(0) - m.mesh_vert.min(0), [0.022, 0.09, 0.09], atol=1e-4)
+
+
+def test_encoder_cli_evaluates_a_release_on_a_hand_outside_the_split(glb_hand, tmp_path, capsys):
+    from mango_jax import assets
+    from mango_jax.cli import main
+    folder = str(glb_hand[1])
+    release = str(assets.package_data("robot_encoder.msgpack"))
+    out = tmp_path / "eval.json"
+    assert main(["pretrain", "evaluate", "--release", release, "--hands", folder, "--pairs", "2",
+                 "--out", str(out)]) == 0
+    (run, per_hand), = json.loads(out.read_text()).items()
+    assert run.startswith("robot_encoder.msgpack (step release") and list(per_hand) == [folder]
+    m = per_hand[folder]
+    assert m["K"] == 256 and m["pairs"] == 2 and 0.0 <= m["top1"] <= 1.0 and np.isfinite(m["recon_mm"])
+    capsys.readouterr()
+    # an unknown hand is refused before any encoder runs, naming it
+    assert main(["pretrain", "evaluate", "--release", release, "--hands", "nohand",
+                 "--out", str(tmp_path / "e2.json")]) == 2
+    assert "unknown hand 'nohand'" in capsys.readouterr().err
+
+
+def test_gaussians_fit_of_a_mesh_path_writes_under_runs_and_quality_reads_it(tmp_path, monkeypatch,
+                                                                            capsys):
+    """`gaussians fit MESH` (no --out) writes under ./runs, never into the package, and records the
+    mesh's path, so `gaussians quality` finds the mesh again from any working directory."""
+    from mango_jax.cli import main
+    from mango_jax.gaussians import fit, io
+    from mango_jax.gaussians.io import COMMITTED
+    prim = io.load_npz(COMMITTED / "contactdb+cube_large.npz")[0]
+    monkeypatch.setattr(fit, "fit_mesh", lambda mi, cfg, timings=None: timings.update(
+        densify=0.0, refine=0.0, n_active=[256]) or prim)       # the CLI's paths, not the fit
+    package = sorted(COMMITTED.rglob("*"))
+    mesh = box_object(tmp_path / "meshes" / "box.stl")
+    work = tmp_path / "cwd"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert main(["gaussians", "fit", "../meshes/box.stl", "--preset", "cpu"]) == 0
+    fits = work / "runs" / "gaussians"
+    assert (fits / "box.npz").is_file() and (fits / "mesh_fitted" / "box.npz").is_file()
+    assert sorted(COMMITTED.rglob("*")) == package
+    assert io.load_npz(fits / "box.npz")[1]["meta"]["mesh_source"] == str(mesh.resolve())
+    monkeypatch.chdir(tmp_path)
+    assert main(["gaussians", "quality", "--fits", str(fits), "--json", "q.json"]) == 0
+    q = json.loads((tmp_path / "q.json").read_text())["objects"]["box"]
+    assert set(q) >= {"gaussians", "mesh_fitted", "point_cloud"} and q["gaussians"]["dist_mm_mean"] >= 0
+    # a fit that did not record its path (an older one) is named with the fix, not a KeyError
+    p, info = io.load_npz(fits / "box.npz")
+    del info["meta"]["mesh_source"]
+    io.save_npz(fits / "box.npz", p, name=info["name"], kind=info["kind"], meta=info["meta"])
+    assert main(["gaussians", "quality", "--fits", str(fits)]) == 2
+    err = capsys.readouterr().err
+    assert f"{fits / 'box.npz'}: cannot load the mesh it was fitted to, 'box'" in err
+    assert "gaussians fit MESH_PATH" in err and "Traceback" not in err

@@ -214,6 +214,10 @@ def test_a_nominal_failure_is_never_robust(robust_c, monkeypatch):
     none = sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="c", variants=variants.by_name(names[0]),
                                prune="cascade", nominal_success=np.zeros(len(q), bool))
     assert not none.robust.any() and not none.evaluated.any() and none.results[0].backend == "c"
+    # with nothing to run, an unknown backend is still the judge's one error, not a silent label
+    with pytest.raises(ValueError, match="valid: 'auto', 'mjx', 'c'"):
+        sim.evaluate_robust(HAND, ROBUST_OBJ, q, backend="cuda", variants=variants.by_name(names[0]),
+                            prune="cascade", nominal_success=np.zeros(len(q), bool))
     # the unrun variant's result has a run one's dtypes and shapes (npz files mix the two)
     for f in ("success", "displacement", "contact_count", "penetration", "diverged", "directions"):
         a, b = getattr(none.results[0], f), getattr(k0.results[0], f)

@@ -43,6 +43,26 @@ def _file_name(name: str) -> str:
     return name.replace("/", "_")
 
 
+def mesh_source(target: str | os.PathLike) -> str:
+    """What a fit records to find its mesh again: a benchmark name as given, a mesh path made
+    absolute (``gaussians quality`` reloads it from any working directory)."""
+    return str(Path(target).expanduser().resolve()) if Path(target).suffix else str(target)
+
+
+def _fit_mesh(r: dict, fits: Path):
+    """The mesh a fit of :func:`_load_all` was made from (its recorded source, else its name)."""
+    from mango_jax.gaussians.mesh import load_mesh
+    src = r["meta"].get("mesh_source", r["name"])
+    try:
+        return load_mesh(src).mesh
+    except (ValueError, KeyError, FileNotFoundError) as e:
+        how = ("" if "mesh_source" in r["meta"] else
+               " (a fit from a mesh path made before fits recorded their path)")
+        raise ValueError(f"{fits / (r['stem'] + '.npz')}: cannot load the mesh it was fitted to, "
+                         f"{src!r}{how}: {str(e).strip(chr(34))}; refit it with `python -m mango_jax "
+                         f"gaussians fit MESH_PATH --out {fits}`") from None
+
+
 def _config(args):
     """The preset's FitConfig with the --config overrides (ValueError on a bad key or value)."""
     from mango_jax.gaussians import config
@@ -108,7 +128,7 @@ def cmd_fit(args) -> int:
         prim = fit.fit_mesh(mi, cfg, timings=timings)
         timings["total"] = time.perf_counter() - t0
         meta = {"config_name": args.preset, "config": cfgmod.to_dict(cfg), "timings": timings,
-                "mesh_sha256": mi.sha256, "repairs": list(mi.repairs),
+                "mesh_sha256": mi.sha256, "mesh_source": mesh_source(t), "repairs": list(mi.repairs),
                 "date": datetime.datetime.now().isoformat(timespec="seconds"),
                 "backend": jax.default_backend(), "jax": jax.__version__, "host": platform.node()}
         g = cfg.select.budget
@@ -227,7 +247,6 @@ METRIC_COLS = ("dist_mm_mean", "coverage", "normal_deg_mean", "thickness_ratio",
 def cmd_quality(args) -> int:
     from tqdm import tqdm
     from mango_jax.gaussians import quality
-    from mango_jax.gaussians.mesh import load_mesh
 
     out = Path(args.fits)
     for path, what in ((args.json, "--json file"), (args.markdown, "--markdown file")):
@@ -237,8 +256,8 @@ def cmd_quality(args) -> int:
     if not rows:
         raise SystemExit(f"quality: no fitted objects in {out}; run `python -m mango_jax gaussians fit` first")
     result = {}
-    for r in tqdm(rows, desc="quality", unit="obj"):
-        mesh = load_mesh(r["name"]).mesh
+    meshes = [_fit_mesh(r, out) for r in rows]    # every mesh found before any metric runs
+    for r, mesh in zip(tqdm(rows, desc="quality", unit="obj"), meshes):
         result[r["name"]] = {m: quality.metrics(r[m], mesh) for m in ("gaussians",) + VARIANTS if m in r}
         result[r["name"]]["seconds"] = r["meta"].get("timings", {}).get("total")
     methods = ("gaussians",) + VARIANTS

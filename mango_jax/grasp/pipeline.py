@@ -33,7 +33,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from mango_jax.assets.fileio import atomic_write
+from mango_jax.assets.fileio import atomic_write, ensure_writable
 
 CACHE_ENV = "MANGO_CACHE"
 MAX_PICTURES = 16
@@ -174,6 +174,7 @@ def resolve_object(spec: str, cache: Path, fit_cfg, n_primitives: int | None = N
         prim = fit.fit_mesh(mi, fit_cfg)
         gaussians.save_npz(npz, prim, name=label, kind="gaussians",
                            meta=dict(mesh_sha256=mi.sha256, config=json.loads(cfg_json),
+                                     mesh_source=str(path) if path is not None else spec,
                                      seconds=time.perf_counter() - t))
         _say(f"object {label}: fitted in {time.perf_counter() - t:.1f} s -> {npz}")
     prims, _ = gaussians.load_npz(npz)
@@ -264,11 +265,9 @@ def run(hand: str, obj: str, n: int, out: str | os.PathLike, fit_cfg=None, seed:
     from mango_jax.train import field as field_train
     if n < 1:
         raise GraspError(f"-n {n}: ask for at least one grasp")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise GraspError(f"--out {out} is a file; pass a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    cache = cache_root(out)
+    # both folders probed before any work (OutputPathError names the path and the fix)
+    out = ensure_writable(out, "grasp output folder (--out)")
+    cache = ensure_writable(cache_root(out), f"cache folder (${CACHE_ENV}, else <out>/cache)")
     fit_cfg = fit_cfg or (gcfg.default_config() if sim.default_backend() == "mjx" else gcfg.cpu_config())
     times = {}
     t = time.perf_counter()

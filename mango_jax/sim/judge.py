@@ -60,7 +60,8 @@ def evaluate(hand, obj, q, cfg: SimConfig = SimConfig(), backend: str = "auto",
     return evaluate_many([scene], [q], backend, nthread, None if directions is None else [directions])[0]
 
 
-def _backend(backend: str) -> str:
+def resolve_backend(backend: str) -> str:
+    """'auto' -> default_backend(); 'mjx' and 'c' as given; anything else is an error."""
     if backend == "auto":
         backend = default_backend()
     if backend not in ("mjx", "c"):
@@ -75,7 +76,7 @@ def evaluate_many(scenes, qs, backend: str = "auto", nthread: int | None = None,
     shape share batches (``mjx_batch.run_many``), so objects with few grasps each still fill a
     GPU batch; labels equal :func:`evaluate`'s scene by scene. directions: None or one [B_k, J]
     per scene."""
-    backend = _backend(backend)
+    backend = resolve_backend(backend)
     if len(qs) != len(scenes) or (directions is not None and len(directions) != len(scenes)):
         raise ValueError(f"evaluate_many: {len(scenes)} scenes need as many q batches (got {len(qs)})"
                          + ("" if directions is None else f" and directions (got {len(directions)})"))

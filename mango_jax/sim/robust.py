@@ -12,7 +12,7 @@ from mango_jax import objects as objects_lib
 from mango_jax.sim import variants as variants_lib
 from mango_jax.sim.config import SimConfig, SimResult
 from mango_jax.sim.controller import check_inputs, closing_directions_np
-from mango_jax.sim.judge import default_backend, empty_result, evaluate
+from mango_jax.sim.judge import empty_result, evaluate, resolve_backend
 from mango_jax.sim.scene import Scene, make_scene
 
 
@@ -112,8 +112,7 @@ def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
         t0 = time.perf_counter()
         if not keep.any():
             r = _pruned_result(empty_result(
-                dirs.shape[1], cfg, nom.backend if nom is not None else
-                (default_backend() if backend == "auto" else backend)), keep, B)
+                dirs.shape[1], cfg, nom.backend if nom is not None else resolve_backend(backend)), keep, B)
         else:
             sc = variant_scene(hand, obj, v, cfg)
             r = evaluate(sc, None, q[keep], backend=backend, nthread=nthread, directions=dirs[keep])

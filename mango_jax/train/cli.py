@@ -40,6 +40,9 @@ def pretrain_main(argv: list[str] | None = None) -> int:
     p.add_argument("--record", default=None, help="evaluate: also write a results record here")
     p.add_argument("--release", action="append", default=None,
                    help="evaluate: a release file (robot_encoder.msgpack) instead of a workdir")
+    p.add_argument("--hands", default=None,
+                   help="evaluate: comma-separated converted hands, names or folders, in the split "
+                        "file or not (default: the benchmark's seen + unseen hands)")
     p.add_argument("--no-progress", action="store_true")
     args, rest = p.parse_known_args(argv)
     try:
@@ -60,6 +63,9 @@ def pretrain_main(argv: list[str] | None = None) -> int:
             for path, what in ((args.out, "--out JSON file"), (args.record, "--record file")):
                 if path:
                     ensure_writable(path, what, is_dir=False)
+            hand_names = [h.strip() for h in (args.hands or "").split(",") if h.strip()] or None
+            for h in hand_names or ():
+                hands.load_hand(h)          # an unknown hand fails before any encoder runs
             results = {}
             runs = [("release", r) for r in args.release or []] + \
                 [("workdir", w) for w in (args.workdir or ([] if args.release else workdirs))]
@@ -70,7 +76,8 @@ def pretrain_main(argv: list[str] | None = None) -> int:
                 else:
                     cfg, params, step = P.load_checkpoint(src)
                 cfg = config_lib.apply_overrides(cfg, overrides)
-                res = P.evaluate(params, cfg, n_pairs=args.pairs, pair_max_angle=args.pair_max_angle)
+                res = P.evaluate(params, cfg, hand_names, n_pairs=args.pairs,
+                                 pair_max_angle=args.pair_max_angle)
                 name = f"{Path(src).name} (step {step}{', no_kin' if cfg.no_kin else ''})"
                 results[name] = res
                 tag = "" if args.pair_max_angle == 0 else f"_pair{args.pair_max_angle:g}"
