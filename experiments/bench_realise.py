@@ -26,7 +26,7 @@ def einsum_field(points, prims, kind="mahalanobis", eps=1e-12):
     import jax.numpy as jnp
     from mango_jax import fields
     if kind == "mahalanobis":
-        u = fields.local_coords(points, prims) / prims.sigma[None]
+        u = fields.local_coords(points, prims, precision=None) / prims.sigma[None]   # JAX's default, as then
     else:
         u = points[:, None, :] - prims.mu[None]
     return jnp.sqrt(jnp.sum(jnp.square(u), axis=-1) + eps)

@@ -38,10 +38,16 @@ def main():
     p.add_argument("--ls-iterations", type=int, default=None)
     p.add_argument("--hands", default=None, help="comma-separated subset of the hands")
     p.add_argument("--synth", default=None, help="use judged training candidates of this object")
+    p.add_argument("--default-matmul-precision", action="store_true",
+                   help="MJX's products at JAX's default precision (TF32 on a recent GPU) instead "
+                        "of mjx_batch.MATMUL_PRECISION, to measure what that setting changes")
     p.add_argument("--override", default="{}", help="JSON SimConfig fields for judging (the grasps are "
                    "made under the defaults), e.g. '{\"impratio\": 10}'")
     p.add_argument("--out", default="experiments/results/sim_agreement.json")
     a = p.parse_args()
+    if a.default_matmul_precision:      # before anything is traced
+        from mango_jax.sim import mjx_batch
+        mjx_batch.MATMUL_PRECISION = None
     import faulthandler
     faulthandler.dump_traceback_later(300, repeat=True)   # a stack every 5 min shows progress
     out = Path(a.out)

@@ -89,10 +89,13 @@ def stack(sets: list[PrimitiveSet]) -> PrimitiveSet:
     return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *sets)
 
 
-def local_coords(points: jax.Array, prims: PrimitiveSet) -> jax.Array:
-    """R_j^T (p_i - mu_j): points [N,3] -> [N,G,3] in each primitive's frame (m)."""
+def local_coords(points: jax.Array, prims: PrimitiveSet, precision: str | None = "highest") -> jax.Array:
+    """R_j^T (p_i - mu_j): points [N,3] -> [N,G,3] in each primitive's frame (m).
+
+    precision: of the einsum; None is JAX's default, TF32 on a recent GPU (hands.kinematics.PRECISION).
+    """
     d = points[:, None, :] - prims.mu[None]
-    return jnp.einsum("gji,ngj->ngi", prims.rot, d)
+    return jnp.einsum("gji,ngj->ngi", prims.rot, d, precision=precision)
 
 
 def field(points: jax.Array, prims: PrimitiveSet, kind: str = "mahalanobis",

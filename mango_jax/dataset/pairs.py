@@ -102,8 +102,7 @@ def _sample_pairs(key: jax.Array, arr: HandArrays, *, hand, batch_size: int,
 
     def one(q):
         xpos, xmat = kinematics.fk(arr.model, q)
-        p = xpos[arr.keypoints.body] + jnp.einsum("kij,kj->ki", xmat[arr.keypoints.body],
-                                                  arr.keypoints.local)
+        p = kinematics.world_points(xpos, xmat, arr.keypoints.body, arr.keypoints.local)
         code = chain_code(q, arr.chain, arr.q_lower, arr.q_upper)
         return p, code, PalmFrame(rot=xmat[palm], pos=xpos[palm])
 

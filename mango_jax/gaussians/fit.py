@@ -190,8 +190,8 @@ def _densify_and_prune(st: DensifyState, key, scene: Scene, cfg: FitConfig) -> D
     k1, k2 = jax.random.split(key)
     z1 = jax.random.normal(k1, (n, 3))
     z2 = jax.random.normal(k2, (n, 3))
-    off1 = jnp.einsum("nij,nj->ni", rot, scales * z1) / scene.radius
-    off2 = jnp.einsum("nij,nj->ni", rot, scales * z2) / scene.radius
+    off1 = jnp.einsum("nij,nj->ni", rot, scales * z1, precision="highest") / scene.radius
+    off2 = jnp.einsum("nij,nj->ni", rot, scales * z2, precision="highest") / scene.radius
     is_split = take & split
     shrink = jnp.where(is_split[:, None], jnp.log(1.6), 0.0)
     child = dict(p)

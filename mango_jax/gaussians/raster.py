@@ -35,7 +35,8 @@ def quat_to_rotmat(q: jax.Array) -> jax.Array:
 def covariance(quats: jax.Array, scales: jax.Array) -> jax.Array:
     """quats [G, 4] wxyz, scales [G, 3] (std devs, m) -> covariances [G, 3, 3] = R diag(s^2) R^T."""
     r = quat_to_rotmat(quats)
-    return jnp.einsum("gij,gj,gkj->gik", r, scales * scales, r)
+    # full float32: in TF32 a plate's normal variance (0.3 mm)^2 is lost against the in-plane ~(5 mm)^2
+    return jnp.einsum("gij,gj,gkj->gik", r, scales * scales, r, precision="highest")
 
 
 class Projected(NamedTuple):

@@ -17,6 +17,12 @@ with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
 
 
+# Geometry in full float32 on every backend. A GPU runs a float32 einsum in TF32 by default (a
+# 10-bit mantissa): ~1e-3 of each offset, 25 um on a keypoint 5 cm from its body's origin, which
+# is 0.1 sigma against a 0.3 mm plate. The networks keep the default.
+PRECISION = "highest"
+
+
 @struct.dataclass
 class Keypoints:
     """Hand surface keypoints, tied to bodies. local [K,3] and normal [K,3] in body frames,
@@ -29,14 +35,21 @@ class Keypoints:
 def fk(model: mjx.Model, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Body poses. q [Q] -> (xpos [nbody,3], xmat [nbody,3,3]) in the world (object) frame."""
     data = mjx.make_data(model).replace(qpos=jnp.asarray(q, jnp.float32))
-    data = mjx.kinematics(model, data)
+    with jax.default_matmul_precision(PRECISION):    # MJX's own products, at trace time
+        data = mjx.kinematics(model, data)
     return data.xpos, data.xmat
+
+
+def world_points(xpos: jax.Array, xmat: jax.Array, body: jax.Array, local: jax.Array) -> jax.Array:
+    """Points fixed to bodies, in the world frame: xpos [nbody,3], xmat [nbody,3,3], body [K],
+    local [K,3] (body frames) -> [K,3]."""
+    return xpos[body] + jnp.einsum("kij,kj->ki", xmat[body], local, precision=PRECISION)
 
 
 def keypoints_world(model: mjx.Model, kp: Keypoints, q: jax.Array) -> jax.Array:
     """P_e(q): keypoint positions. q [Q] -> [K,3] metres, world frame."""
     xpos, xmat = fk(model, q)
-    return xpos[kp.body] + jnp.einsum("kij,kj->ki", xmat[kp.body], kp.local)
+    return world_points(xpos, xmat, kp.body, kp.local)
 
 
 def apply_mimic(hand, q: jax.Array) -> jax.Array:

@@ -186,7 +186,8 @@ class FkDecoder(nn.Module):
         for layer, width in enumerate(self.cfg.hidden):
             h = _leaky(nn.LayerNorm(name=f"norm{layer}")(nn.Dense(width, name=f"dense{layer}")(h)))
         local = self.length_scale * nn.Dense(3, name="out")(h)             # [..., K, 3] palm frame
-        return jnp.einsum("...ij,...kj->...ki", palm.rot, local) + palm.pos[..., None, :]
+        # the palm-frame points back to the world frame in full float32 (hands.kinematics.PRECISION)
+        return jnp.einsum("...ij,...kj->...ki", palm.rot, local, precision="highest") + palm.pos[..., None, :]
 
 
 # ----------------------------------------------------------------------------------- chain code

@@ -206,8 +206,20 @@ def object_model(scene):
 
 # ----------------------------------------------------------------------------- rollout
 
+# MJX's products in full float32, as hands.kinematics.PRECISION: a GPU's default for a float32
+# matmul is TF32 (a 10-bit mantissa), which MuJoCo Playground's README names as a cause of
+# unstable MJX physics on Ampere and later cards. None is JAX's default (an A/B of
+# experiments/sim_agreement.py --default-matmul-precision).
+MATMUL_PRECISION = "highest"
+
 def _rollout_one(mx, force, n_steps, qpos, u, qp, *, cfg: SimConfig, ob: int, act_qadr: tuple):
     """One grasp's rollout (see :func:`rollout`): qpos [nq], u [nu], qp [nq] -> dict of its results."""
+    # Set at trace time, so it holds inside any caller's jit.
+    with jax.default_matmul_precision(MATMUL_PRECISION):
+        return _rollout_body(mx, force, n_steps, qpos, u, qp, cfg=cfg, ob=ob, act_qadr=act_qadr)
+
+
+def _rollout_body(mx, force, n_steps, qpos, u, qp, *, cfg: SimConfig, ob: int, act_qadr: tuple):
     forces = jnp.concatenate([jnp.zeros((1, 3), force.dtype), force])              # [7, 3]
     closing = jnp.arange(7) == 0
     qadr = jnp.asarray(np.asarray(act_qadr, np.int32))
