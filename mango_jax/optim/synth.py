@@ -428,9 +428,10 @@ def energy_terms(model, kp: kinematics.Keypoints, hg: HandGeometry, og: ObjectGe
     e_fc = force_closure(cx - og.centre, n_in)
     e_dis = jnp.sum(jnp.abs(cd))
     # Object points in the hand's collision primitives.
-    gr = jnp.einsum("gij,gjk->gik", xmat[hg.geom_body], hg.geom_mat, precision=kinematics.PRECISION)  # [Gh,3,3]
+    exact = kinematics.PRECISION
+    gr = jnp.einsum("gij,gjk->gik", xmat[hg.geom_body], hg.geom_mat, precision=exact)   # [Gh,3,3]
     gp = kinematics.world_points(xpos, xmat, hg.geom_body, hg.geom_pos)
-    local = jnp.einsum("gji,gpj->gpi", gr, og.points[None] - gp[:, None], precision=kinematics.PRECISION)  # [Gh,P,3]
+    local = jnp.einsum("gji,gpj->gpi", gr, og.points[None] - gp[:, None], precision=exact)  # [Gh,P,3]
     if hg.type_groups:   # static: one distance function per type present, not all four per geom
         d_geom = jnp.concatenate([_typed_sdf(t, hg.geom_size[np.asarray(i)][:, None], local[np.asarray(i)]).ravel()
                                   for t, i in hg.type_groups])
@@ -441,7 +442,7 @@ def energy_terms(model, kp: kinematics.Keypoints, hg: HandGeometry, og: ObjectGe
     pen_kp = jnp.sum(jax.nn.relu(-d_kp))
     if hg.prim_points.shape[1]:   # static: primitive surface points inside the object
         pw = xpos[hg.geom_body][:, None] + jnp.einsum("gij,gsj->gsi", xmat[hg.geom_body], hg.prim_points,
-                                                       precision=kinematics.PRECISION)
+                                                       precision=exact)
         d_prim = sdf(og, pw)
         pen_kp = pen_kp + jnp.sum(jax.nn.relu(-d_prim))
         d_kp = jnp.concatenate([d_kp, d_prim.ravel()])
