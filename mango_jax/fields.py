@@ -12,6 +12,8 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from mango_jax.rotations import PRECISION
+
 KINDS = ("mahalanobis", "euclidean")
 
 
@@ -89,10 +91,10 @@ def stack(sets: list[PrimitiveSet]) -> PrimitiveSet:
     return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *sets)
 
 
-def local_coords(points: jax.Array, prims: PrimitiveSet, precision: str | None = "highest") -> jax.Array:
+def local_coords(points: jax.Array, prims: PrimitiveSet, precision: str | None = PRECISION) -> jax.Array:
     """R_j^T (p_i - mu_j): points [N,3] -> [N,G,3] in each primitive's frame (m).
 
-    precision: of the einsum; None is JAX's default, TF32 on a recent GPU (hands.kinematics.PRECISION).
+    precision: of the einsum; None is JAX's default, TF32 on a recent GPU (rotations.PRECISION).
     """
     d = points[:, None, :] - prims.mu[None]
     return jnp.einsum("gji,ngj->ngi", prims.rot, d, precision=precision)

@@ -1,8 +1,14 @@
-"""Small rotation helpers for jitted code (the wrist hinges are intrinsic XYZ Euler angles)."""
+"""Small rotation helpers for jitted code (the wrist hinges are intrinsic XYZ Euler angles), and the
+matmul precision of every geometric product."""
 from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+
+# Geometry in full float32 on every backend. A GPU runs a float32 einsum in TF32 by default (a
+# 10-bit mantissa): ~1e-3 of each offset, 25 um on a keypoint 5 cm from its body's origin, which
+# is 0.1 sigma against a 0.3 mm plate. The networks keep the default.
+PRECISION = "highest"
 
 
 def rotation_between(a: jax.Array, b: jax.Array) -> jax.Array:

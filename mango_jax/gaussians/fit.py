@@ -28,6 +28,7 @@ from mango_jax.gaussians import losses, raster, raycast
 from mango_jax.gaussians.config import FitConfig
 from mango_jax.gaussians.mesh import (MeshInput, bounding_sphere, closest_faces, normalise_curvature,
                                       surface_samples, vertex_mean_curvature)
+from mango_jax.rotations import PRECISION
 
 
 class Scene(NamedTuple):
@@ -190,8 +191,8 @@ def _densify_and_prune(st: DensifyState, key, scene: Scene, cfg: FitConfig) -> D
     k1, k2 = jax.random.split(key)
     z1 = jax.random.normal(k1, (n, 3))
     z2 = jax.random.normal(k2, (n, 3))
-    off1 = jnp.einsum("nij,nj->ni", rot, scales * z1, precision="highest") / scene.radius
-    off2 = jnp.einsum("nij,nj->ni", rot, scales * z2, precision="highest") / scene.radius
+    off1 = jnp.einsum("nij,nj->ni", rot, scales * z1, precision=PRECISION) / scene.radius
+    off2 = jnp.einsum("nij,nj->ni", rot, scales * z2, precision=PRECISION) / scene.radius
     is_split = take & split
     shrink = jnp.where(is_split[:, None], jnp.log(1.6), 0.0)
     child = dict(p)

@@ -17,6 +17,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from mango_jax.rotations import PRECISION
+
 BLUR = 0.3  # pixels^2 added to every 2D covariance (3DGS anti-aliasing low-pass)
 ALPHA_MAX = 0.99
 
@@ -36,7 +38,7 @@ def covariance(quats: jax.Array, scales: jax.Array) -> jax.Array:
     """quats [G, 4] wxyz, scales [G, 3] (std devs, m) -> covariances [G, 3, 3] = R diag(s^2) R^T."""
     r = quat_to_rotmat(quats)
     # full float32: in TF32 a plate's normal variance (0.3 mm)^2 is lost against the in-plane ~(5 mm)^2
-    return jnp.einsum("gij,gj,gkj->gik", r, scales * scales, r, precision="highest")
+    return jnp.einsum("gij,gj,gkj->gik", r, scales * scales, r, precision=PRECISION)
 
 
 class Projected(NamedTuple):

@@ -12,15 +12,12 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
+from mango_jax.rotations import PRECISION   # full float32 geometry (why: there)
+
 # mjx prints a notice on stdout when its optional Warp backend is absent; keep stdout clean.
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx
 
-
-# Geometry in full float32 on every backend. A GPU runs a float32 einsum in TF32 by default (a
-# 10-bit mantissa): ~1e-3 of each offset, 25 um on a keypoint 5 cm from its body's origin, which
-# is 0.1 sigma against a 0.3 mm plate. The networks keep the default.
-PRECISION = "highest"
 
 
 @struct.dataclass

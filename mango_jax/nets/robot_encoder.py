@@ -44,6 +44,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from mango_jax.rotations import PRECISION
+
 __all__ = [
     "EncoderConfig", "DecoderConfig", "RobotEncoder", "FkDecoder", "PalmFrame",
     "morph_logits", "morph_loss", "kin_loss", "contact_weights", "match_ranks",
@@ -186,8 +188,8 @@ class FkDecoder(nn.Module):
         for layer, width in enumerate(self.cfg.hidden):
             h = _leaky(nn.LayerNorm(name=f"norm{layer}")(nn.Dense(width, name=f"dense{layer}")(h)))
         local = self.length_scale * nn.Dense(3, name="out")(h)             # [..., K, 3] palm frame
-        # the palm-frame points back to the world frame in full float32 (hands.kinematics.PRECISION)
-        return jnp.einsum("...ij,...kj->...ki", palm.rot, local, precision="highest") + palm.pos[..., None, :]
+        # the palm-frame points back to the world frame in full float32
+        return jnp.einsum("...ij,...kj->...ki", palm.rot, local, precision=PRECISION) + palm.pos[..., None, :]
 
 
 # ----------------------------------------------------------------------------------- chain code

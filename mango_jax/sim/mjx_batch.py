@@ -52,6 +52,7 @@ from mujoco.mjx._src import mesh as mjx_mesh
 from mujoco.mjx._src.types import ConvexMesh
 
 from mango_jax import objects as objects_lib
+from mango_jax.rotations import PRECISION
 from mango_jax.sim.config import OBJECT_BODY, PUSH_DIRS, SimConfig
 from mango_jax.sim.padding import DEFAULT_PAD, MAX_FACE_VERTICES, PARK_DISTANCE, HullPad  # noqa: F401
 from mango_jax.sim.scene import scene_model
@@ -206,11 +207,11 @@ def object_model(scene):
 
 # ----------------------------------------------------------------------------- rollout
 
-# MJX's products in full float32, as hands.kinematics.PRECISION: a GPU's default for a float32
+# MJX's products in full float32 (rotations.PRECISION): a GPU's default for a float32
 # matmul is TF32 (a 10-bit mantissa), which MuJoCo Playground's README names as a cause of
 # unstable MJX physics on Ampere and later cards. None is JAX's default (an A/B of
 # experiments/sim_agreement.py --default-matmul-precision).
-MATMUL_PRECISION = "highest"
+MATMUL_PRECISION = PRECISION
 
 def _rollout_one(mx, force, n_steps, qpos, u, qp, *, cfg: SimConfig, ob: int, act_qadr: tuple):
     """One grasp's rollout (see :func:`rollout`): qpos [nq], u [nu], qp [nq] -> dict of its results."""
