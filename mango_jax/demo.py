@@ -63,15 +63,18 @@ def render_keypoints(out: Path, object_name: str, seed: int = 0) -> Path:
     return out
 
 
-def run_demo(out: Path, object_name: str, hand_names: list[str], n: int = 4, seed: int = 0) -> dict:
+def run_demo(out: Path, object_name: str, hand_names: list[str], n: int = 4, seed: int = 0,
+             resolved: dict | None = None) -> dict:
     """:func:`mango_jax.grasp.run` for each hand on one object (C judge): ``out/<hand>/`` holds its
-    grasps.npz, scenes/, grasps.png and summary.json; ``out/summary.json`` sums them up."""
+    grasps.npz, scenes/, grasps.png and summary.json; ``out/summary.json`` sums them up.
+    ``resolved``: hand name -> ``pipeline.resolve_hand``'s result, for hands already loaded."""
     from mango_jax.assets.fileio import atomic_write
     from mango_jax.grasp import pipeline
 
     summary = dict(object=object_name, n=n, seed=seed, hands={})
     for name in hand_names:
-        s = pipeline.run(name, object_name, n, out / name, seed=seed, backend="c")
+        s = pipeline.run(name, object_name, n, out / name, seed=seed, backend="c",
+                         resolved_hand=(resolved or {}).get(name))
         summary["hands"][name] = {k: s[k] for k in ("n_success", "success_rate", "times_s", "renderer")}
         print(f"{name}: {s['n_success']}/{n} grasps hold -> {out / name / 'grasps.png'}", flush=True)
     atomic_write(out / "summary.json", json.dumps(summary, indent=1) + "\n")
@@ -108,9 +111,9 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         names = (args.hands.split(",") if args.hands
                  else [assets.split_hands("seen")[0], assets.split_hands("unseen")[0]])
-        for name in names:     # every hand resolved before the first one's grasps
-            pipeline.resolve_hand(name, pipeline.cache_root(out / name))
-        run_demo(out, obj, names, args.n, args.seed)
+        # every hand resolved before the first one's grasps (and loaded once)
+        hands = {name: pipeline.resolve_hand(name, pipeline.cache_root(out / name)) for name in names}
+        run_demo(out, obj, names, args.n, args.seed, resolved=hands)
     except (pipeline.GraspError, HandError, ValueError, KeyError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

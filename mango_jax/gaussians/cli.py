@@ -32,7 +32,7 @@ import numpy as np
 from mango_jax import assets
 from mango_jax import config as config_lib
 from mango_jax.assets.fileio import atomic_write, ensure_writable, remove_stale_temps
-from mango_jax.gaussians.io import COMMITTED
+from mango_jax.gaussians.io import COMMITTED, mesh_source
 
 DEFAULT_OUT = assets.DEFAULT_OUT / "gaussians"
 VARIANTS = ("mesh_fitted", "point_cloud")
@@ -41,12 +41,6 @@ PRESETS = ("gpu", "cpu")
 
 def _file_name(name: str) -> str:
     return name.replace("/", "_")
-
-
-def mesh_source(target: str | os.PathLike) -> str:
-    """What a fit records to find its mesh again: a benchmark name as given, a mesh path made
-    absolute (``gaussians quality`` reloads it from any working directory)."""
-    return str(Path(target).expanduser().resolve()) if Path(target).suffix else str(target)
 
 
 def _fit_mesh(r: dict, fits: Path):
@@ -61,6 +55,14 @@ def _fit_mesh(r: dict, fits: Path):
         raise ValueError(f"{fits / (r['stem'] + '.npz')}: cannot load the mesh it was fitted to, "
                          f"{src!r}{how}: {str(e).strip(chr(34))}; refit it with `python -m mango_jax "
                          f"gaussians fit MESH_PATH --out {fits}`") from None
+
+
+def _mean_median(x) -> dict:
+    """Mean and median of the finite values; NaN (no warning) where a method has none."""
+    x = np.asarray(x, float)
+    x = x[np.isfinite(x)]
+    return {"mean": float(x.mean()) if x.size else float("nan"),
+            "median": float(np.median(x)) if x.size else float("nan")}
 
 
 def _config(args):
@@ -264,7 +266,7 @@ def cmd_quality(args) -> int:
     summary = {}
     for m in methods:
         vals = {c: [v[m][c] for v in result.values() if m in v] for c in METRIC_COLS}
-        summary[m] = {c: {"mean": float(np.nanmean(x)), "median": float(np.nanmedian(x))} for c, x in vals.items()}
+        summary[m] = {c: _mean_median(x) for c, x in vals.items()}
     secs = [v["seconds"] for v in result.values() if v.get("seconds") is not None]
     payload = {"summary": summary, "objects": result, "seconds_per_object_mean": float(np.mean(secs)) if secs else None}
     if args.json:

@@ -13,6 +13,7 @@ normal as colour, (n + 1) / 2 = 0.5 + C0 * f_dc, so viewers show normal-coloured
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,12 @@ COMMITTED = package_data("gaussians")    # the committed fits of the benchmark o
 SH_C0 = 0.28209479177387814
 PLY_FIELDS = ("x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2", "opacity",
               "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3")
+
+
+def mesh_source(target: str | os.PathLike) -> str:
+    """What a fit records (``meta["mesh_source"]``) to find its mesh again: a benchmark name as
+    given, a mesh path made absolute (``gaussians quality`` reloads it from any working directory)."""
+    return str(Path(target).expanduser().resolve()) if Path(target).suffix else str(target)
 
 
 def _atomic_write(path: Path, write) -> None:

@@ -174,7 +174,7 @@ def resolve_object(spec: str, cache: Path, fit_cfg, n_primitives: int | None = N
         prim = fit.fit_mesh(mi, fit_cfg)
         gaussians.save_npz(npz, prim, name=label, kind="gaussians",
                            meta=dict(mesh_sha256=mi.sha256, config=json.loads(cfg_json),
-                                     mesh_source=str(path) if path is not None else spec,
+                                     mesh_source=gaussians.io.mesh_source(spec if path is None else path),
                                      seconds=time.perf_counter() - t))
         _say(f"object {label}: fitted in {time.perf_counter() - t:.1f} s -> {npz}")
     prims, _ = gaussians.load_npz(npz)
@@ -256,8 +256,9 @@ def _versions() -> dict:
 
 
 def run(hand: str, obj: str, n: int, out: str | os.PathLike, fit_cfg=None, seed: int = 0,
-        backend: str = "auto", release: str | None = None) -> dict:
-    """The whole pipeline; returns the summary (also written to ``out/summary.json``)."""
+        backend: str = "auto", release: str | None = None, resolved_hand: tuple | None = None) -> dict:
+    """The whole pipeline; returns the summary (also written to ``out/summary.json``).
+    ``resolved_hand``: :func:`resolve_hand`'s result for ``hand`` where the caller has it already."""
     import jax
     from mango_jax import api, sim
     from mango_jax.gaussians import config as gcfg
@@ -271,7 +272,7 @@ def run(hand: str, obj: str, n: int, out: str | os.PathLike, fit_cfg=None, seed:
     fit_cfg = fit_cfg or (gcfg.default_config() if sim.default_backend() == "mjx" else gcfg.cpu_config())
     times = {}
     t = time.perf_counter()
-    h, hand_info = resolve_hand(hand, cache)
+    h, hand_info = resolved_hand or resolve_hand(hand, cache)
     times["hand"] = time.perf_counter() - t
     # A converted URDF's folder carries its content hash; name it after the URDF.
     hand_name = Path(hand_info["urdf"]).stem if "urdf" in hand_info else h.name
