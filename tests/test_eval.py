@@ -97,7 +97,13 @@ def test_shards_split_the_jobs_and_tabulate_together(release, tmp_path, capsys):
     assert sorted(parts[0] + parts[1]) == sorted(jobs) and not set(parts[0]) & set(parts[1])
     assert [table1.run(cfg, tmp_path, progress=False, shard=(i, 2))["done"] for i in range(2)] == [2, 1]
     assert table1.run(cfg, tmp_path, progress=False)["done"] == 0
-    assert len(table1.table(tmp_path)[("barrett", "cmap.test", "c")]["per_seed"]) == 3
+    full = table1.table(tmp_path)[("barrett", "cmap.test", "c")]["per_seed"]
+    assert len(full) == 3
+    # `eval table` narrows the folder's config: two of the three seeds, as the folder holds them
+    assert cli.main(["table", "--out", str(tmp_path), "--config.seeds=0,2"]) == 0
+    sub = json.loads((tmp_path / "table1.json").read_text())["barrett|cmap.test|c"]["per_seed"]
+    assert sub == pytest.approx([full[0], full[2]])
+    capsys.readouterr()
     for bad in ("2/2", "1", "a/b"):
         assert cli.main(["run", "--out", str(tmp_path / "x"), "--shard", bad]) == 2
         assert "shard" in capsys.readouterr().err

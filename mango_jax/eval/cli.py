@@ -51,9 +51,12 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"shard {shard[0]}/{shard[1]} done; tabulate with `python -m mango_jax eval "
                       f"table --out {args.out}` once every shard has finished")
                 return 0
-        res = T.table(args.out, cfg if cmd == "run" else None)
-        saved = cfg if cmd == "run" else config_lib.config_from_dict(
-            json.loads((Path(args.out) / "config.json").read_text()), T.EvalConfig)
+        # `table` tabulates with the folder's config; --config.KEY=VALUE narrows it (e.g. seeds=0)
+        saved = cfg if cmd == "run" else config_lib.apply_overrides(config_lib.config_from_dict(
+            json.loads((Path(args.out) / "config.json").read_text()), T.EvalConfig),
+            config_lib.parse_cli_overrides(rest))
+        T.validate(saved)
+        res = T.table(args.out, saved)
         base = None if args.baseline is None else baseline_table(
             Path(args.baseline), hand_names=assets.split_hands("seen"), splits=saved.splits)
         md = T.markdown(res, saved, base)
