@@ -75,8 +75,9 @@ timeout -s INT -k 20 $(( LEFT + 30 )) python3 -m mango_jax ablations run --out $
 echo "ablations run rc $? after $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
 grep -E '^(ablations:|train:|step |\{)' $L/run.log | cut -c1-400 | tail -n 30
 # ORACLE=1: each variant's realisation ceiling (M* of its primitives and field, validation grasps,
-# the start facing the grasp that the field model's samples pair with, C judge) where it has none yet, in what is left of the call (python -m mango_jax ablations table
-# shows it beside the success rates).
+# the start facing the grasp that the field model's samples pair with, C judge) where it has none
+# yet, in what is left of the call (python -m mango_jax ablations table shows it beside the success
+# rates).
 if [ "${ORACLE:-0}" = 1 ]; then
   for v in $(python3 -c "from mango_jax.eval import ablations as A; print(' '.join(v.name for v in A.select('$VARIANTS')))"); do
     rem=$(( END - ($(date +%s) - t0) - 40 )); [ $rem -gt 60 ] || break

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Run here (not on the device): `bash experiments/device/aside.sh out` before a call whose carry
 # would pass 64 MiB, `bash experiments/device/aside.sh back` right after it, and never commit in
-# between (`list` prints the folders and their sizes). Moves the tracked folders no device script reads (Table II's Gaussian variants, the
-# graspdata caches, the fidelity record, the sheets and the committed Table I and II results) to ../aside beside the checkout.
+# between (`list` prints the folders and their sizes). Moves the tracked folders no device script
+# reads (Table II's Gaussian variants, the graspdata caches, the fidelity record, the sheets and the
+# committed Table I and II results) to ../aside beside the checkout.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 A=../aside
