@@ -72,8 +72,9 @@ VARIANTS: dict[str, Variant] = {v.name: v for v in (
     _g(64), _g(128), _g(512),
     # Not the paper's: the splatting fits are plates ~0.3 mm thick, so the field along the normal
     # is steep (the 10-epoch Table II ordered the variants by primitive thickness); these keep the
-    # Gaussians and raise every sigma to a floor (fields.with_sigma_floor).
-    _floor(2), _floor(5),
+    # Gaussians and raise every sigma to a floor (fields.with_sigma_floor); 8 and 12 mm bracket the
+    # floor the training-object validation (experiments/val_select.py) picks for the release.
+    _floor(2), _floor(5), _floor(8), _floor(12),
 )}
 ALIASES = {"g256": "full"}     # G = 256 is the full model
 

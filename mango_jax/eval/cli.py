@@ -55,7 +55,8 @@ def main(argv: list[str] | None = None) -> int:
         saved = cfg if cmd == "run" else config_lib.apply_overrides(config_lib.config_from_dict(
             json.loads((Path(args.out) / "config.json").read_text()), T.EvalConfig),
             config_lib.parse_cli_overrides(rest))
-        T.validate(saved)
+        if cmd == "table":            # `run` validated its config above
+            T.validate(saved)
         res = T.table(args.out, saved)
         base = None if args.baseline is None else baseline_table(
             Path(args.baseline), hand_names=assets.split_hands("seen"), splits=saved.splits)

@@ -1,0 +1,79 @@
+"""Choosing between field-model releases without the test objects: each release's grasps on the
+training objects (cmap.train; the held-out validation grasps come from the same objects), seen
+hands only, judged by MuJoCo C. Test splits and the zero-shot hand are never read, so a choice
+made here is not tuned on what Table I reports.
+
+Make each folder with ``eval run`` (one per release), then tabulate them together:
+
+    python -m mango_jax eval run --out runs/val/<name> --config.release=<release.msgpack> \\
+        --config.splits=cmap.train --config.objects_limit=47 --config.n_per_object=12 \\
+        --config.seeds=0 --config.hands=shadowhand,allegro,barrett --config.backends=c
+    python experiments/val_select.py --run <name>=runs/val/<name> ... --record <record.json>
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from mango_jax import assets
+from mango_jax import config as config_lib
+from mango_jax.eval import records
+from mango_jax.eval import table1 as T
+
+
+def summarise(folder: str | Path) -> dict:
+    """{hand: success %, 'seen_avg': %, 'grasps': per hand, 'objects': n} of one eval folder on
+    cmap.train (C judge). Raises ValueError if the folder was run on anything else."""
+    folder = Path(folder)
+    cfg = config_lib.config_from_dict(json.loads((folder / "config.json").read_text()), T.EvalConfig)
+    seen = assets.split_hands("seen")
+    if tuple(cfg.splits) != ("cmap.train",) or set(T.eval_hands(cfg)) - set(seen):
+        raise ValueError(f"{folder}: run it on --config.splits=cmap.train with seen hands only "
+                         f"(it has splits {list(cfg.splits)}, hands {T.eval_hands(cfg)})")
+    res = T.table(folder, cfg)
+    rows = {h: res[(h, "cmap.train", "c")] for h in T.eval_hands(cfg) if (h, "cmap.train", "c") in res}
+    if len(rows) != len(T.eval_hands(cfg)) or any(r["n_objects"] != r["n_expected"] for r in rows.values()):
+        raise ValueError(f"{folder}: not every (hand, object) has its C labels yet; finish `eval run` first")
+    out = {h: r["mean"] for h, r in rows.items()}
+    out["seen_avg"] = float(np.mean(list(out.values())))
+    out["grasps"] = cfg.n_per_object * len(cfg.seeds) * next(iter(rows.values()))["n_objects"]
+    out["objects"] = next(iter(rows.values()))["n_objects"]
+    out["release"] = cfg.release or "(package)"
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--run", action="append", required=True, help="NAME=FOLDER (an eval run on cmap.train)")
+    p.add_argument("--record", default=None, help="write the table as a JSON record (make results)")
+    p.add_argument("--device", default="this CPU", help="the machine, for the record")
+    p.add_argument("--command", default=None, help="the commands that made the folders, for the record")
+    a = p.parse_args(argv)
+    try:
+        runs = {}
+        for spec in a.run:
+            name, sep, folder = spec.partition("=")
+            if not sep:
+                raise ValueError(f"--run {spec!r}: write NAME=FOLDER")
+            runs[name] = summarise(folder)
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    hands = [h for h in assets.split_hands("seen") if all(h in r for r in runs.values())]
+    columns = ["release", *hands, "seen avg", "grasps per hand", "objects"]
+    rows = [[n, *(f"{r[h]:.1f}" for h in hands), f"{r['seen_avg']:.1f}", r["grasps"], r["objects"]]
+            for n, r in runs.items()]
+    print(records.render(dict(columns=columns, rows=rows, date="", commit="", device="", command="")).split("\n\n")[0])
+    if a.record:
+        records.write_record(a.record, command=a.command or "python experiments/val_select.py " + " ".join(
+            sys.argv[1:] if argv is None else argv), device=a.device, columns=columns, rows=rows,
+            numbers={n: r for n, r in runs.items()})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
