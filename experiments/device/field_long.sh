@@ -17,7 +17,8 @@
 # SIDE="command" (carry .devassets too): a job that shares the machine with the training (e.g. the
 # MJX-C pool agreement), started detached once in /tmp/side, its working directory, returned as
 # side.tgz by every call; it resumes on a fresh machine from the files that came back, if its
-# command reads them (write them under /tmp/side).
+# command reads them (write them under /tmp/side). It is not free: the MJX pool beside a 10-epoch
+# field training on an H200 (2026-12-24) slowed it from 57 to 35 steps/s.
 set -uo pipefail
 t0=$(date +%s); END=${END:-580}
 source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
