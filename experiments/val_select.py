@@ -46,10 +46,31 @@ def summarise(folder: str | Path) -> dict:
     return out
 
 
+def figure(runs: dict, hands: list[str], path: str | Path) -> None:
+    """Grouped bars: success per seen hand and the average, one bar per release."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    groups = [*hands, "seen_avg"]
+    w = 0.8 / len(runs)
+    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(groups), 3.2))
+    for i, (name, r) in enumerate(runs.items()):
+        xs = [g + (i - (len(runs) - 1) / 2) * w for g in range(len(groups))]
+        bars = ax.bar(xs, [r[g] for g in groups], w, label=name)
+        ax.bar_label(bars, fmt="%.0f", fontsize=6)
+    ax.set_xticks(range(len(groups)), [g.replace("_", " ") for g in groups])
+    ax.set_ylabel("success on cmap.train (%, C)")
+    ax.legend(fontsize=7, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--run", action="append", required=True, help="NAME=FOLDER (an eval run on cmap.train)")
     p.add_argument("--record", default=None, help="write the table as a JSON record (make results)")
+    p.add_argument("--figure", default=None, help="also draw the table as grouped bars (PNG)")
     p.add_argument("--device", default="this CPU", help="the machine, for the record")
     p.add_argument("--command", default=None, help="the commands that made the folders, for the record")
     a = p.parse_args(argv)
@@ -68,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = [[n, *(f"{r[h]:.1f}" for h in hands), f"{r['seen_avg']:.1f}", r["grasps"], r["objects"]]
             for n, r in runs.items()]
     print(records.render(dict(columns=columns, rows=rows, date="", commit="", device="", command="")).split("\n\n")[0])
+    if a.figure:
+        figure(runs, hands, a.figure)
     if a.record:
         records.write_record(a.record, command=a.command or "python experiments/val_select.py " + " ".join(
             sys.argv[1:] if argv is None else argv), device=a.device, columns=columns, rows=rows,
