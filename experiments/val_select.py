@@ -53,14 +53,15 @@ def figure(runs: dict, hands: list[str], path: str | Path) -> None:
     import matplotlib.pyplot as plt
     groups = [*hands, "seen_avg"]
     w = 0.8 / len(runs)
-    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(groups), 3.2))
+    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(groups), 3.8))
     for i, (name, r) in enumerate(runs.items()):
         xs = [g + (i - (len(runs) - 1) / 2) * w for g in range(len(groups))]
         bars = ax.bar(xs, [r[g] for g in groups], w, label=name)
         ax.bar_label(bars, fmt="%.0f", fontsize=6)
     ax.set_xticks(range(len(groups)), [g.replace("_", " ") for g in groups])
     ax.set_ylabel("success on cmap.train (%, C)")
-    ax.legend(fontsize=7, frameon=False)
+    # above the axes: a legend inside would cover the bars of the busiest group
+    ax.legend(fontsize=7, frameon=False, ncol=min(4, len(runs)), loc="lower center", bbox_to_anchor=(0.5, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
