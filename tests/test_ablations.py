@@ -190,3 +190,21 @@ def test_eval_phase_waits_for_a_release(tmp_path):
     assert T2.run(CFG, tmp_path, "nokin", phase="eval", progress=False) == {"nokin": "not trained"}
     with pytest.raises(ValueError, match="phase"):
         T2.run(CFG, tmp_path, "nokin", phase="both")
+
+
+def test_robust_average_takes_the_seeds_every_hand_has():
+    """table1.table gives robust over the seeds whose every object has labels (robust_seeds);
+    Table II's seen average then averages the seeds every hand has, and its cell names them."""
+    row = lambda nom, rob, seeds: dict(per_seed=nom, robust_per_seed=rob, robust_seeds=seeds,
+                                       n_objects=10, n_expected=10)
+    res = {("a", "cmap.test", "c"): row([50.0, 52.0, 54.0], [20.0, 24.0], [0, 2]),
+           ("b", "cmap.test", "c"): row([60.0, 62.0, 64.0], [30.0, 31.0, 32.0], [0, 1, 2])}
+    r = T2._avg(res, ["a", "b"], "cmap.test", "c", "robust_")
+    assert r["per_seed"] == pytest.approx([25.0, 28.0]) and r["seeds_subset"] == [0, 2]
+    assert T2._cell(r) == "26.5 +- 1.5 (seeds 0,2)"
+    nominal = T2._avg(res, ["a", "b"], "cmap.test", "c", "")
+    assert nominal["per_seed"] == pytest.approx([55.0, 57.0, 59.0]) and nominal["seeds_subset"] is None
+    assert T2._cell(nominal) == "57.0 +- 1.6"
+    res[("a", "cmap.test", "c")]["robust_seeds"], res[("a", "cmap.test", "c")]["robust_per_seed"] = [1], [22.0]
+    res[("b", "cmap.test", "c")].update(robust_seeds=[0], robust_per_seed=[30.0])
+    assert T2._avg(res, ["a", "b"], "cmap.test", "c", "robust_") is None     # no seed in common

@@ -127,18 +127,26 @@ def test_table1_robust_columns_beside_nominal(release, tmp_path):
 
 
 def test_table1_robust_is_added_to_files_judged_without_it(release, tmp_path):
-    cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=2, seeds=(0,),
+    cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=2, seeds=(0, 1),
                             objects_limit=1, backends=("c",), nthread=2, release=str(release),
                             realise=RealiseConfig(steps=4))
     table1.run(cfg, tmp_path, progress=False)
     path = table1.result_path(tmp_path, "barrett", "cmap.test", table1.assets.split_objects("cmap.test")[0], 0)
     before = dict(np.load(path))
     assert "robust_c" not in before
-    stats = table1.run(dataclasses.replace(cfg, robust=True), tmp_path, progress=False)
+    # robust labels for seed 0 only (a run cut short): the other seed's file is left as it was
+    stats = table1.run(dataclasses.replace(cfg, robust=True, seeds=(0,)), tmp_path, progress=False)
     assert stats["rejudged"] == 1 and stats["done"] == 0
     after = dict(np.load(path))
     np.testing.assert_array_equal(after["q"], before["q"])           # the grasps are not redrawn
     assert after["robust_c"].shape == (2,) and not (after["robust_c"] & ~after["success_c"]).any()
+    assert "robust_c" not in np.load(str(path).replace("_s0", "_s1"))
+    # the table over both seeds: nominal over both, robust over the seed that has it, and says so
+    row = table1.table(tmp_path, cfg)[("barrett", "cmap.test", "c")]
+    assert len(row["per_seed"]) == 2 and row["robust_seeds"] == [0]
+    assert row["robust_per_seed"] == pytest.approx([100 * after["robust_c"].mean()])
+    _, rows = table1.table_rows(table1.table(tmp_path, cfg), cfg)
+    assert rows[1][1] == "c, robust" and rows[1][2].endswith("(seed 0)") and "seed" not in rows[0][2]
 
 
 def test_mjx_judging_groups_files_of_one_hand_up_to_the_batch():

@@ -283,8 +283,9 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                     if len(zs) != len(cfg.seeds):
                         continue
                     per_obj.append([float(z[f"success_{b}"].mean()) for z in zs])
-                    if all(f"robust_{b}" in z for z in zs):
-                        per_obj_r.append([float(z[f"robust_{b}"].mean()) for z in zs])
+                    # NaN: this seed's file has no robust labels yet (robust is 6 more rollouts a grasp)
+                    per_obj_r.append([float(z[f"robust_{b}"].mean()) if f"robust_{b}" in z else np.nan
+                                      for z in zs])
                     qs += [z["q"][z[f"success_{b}"]] for z in zs]
                     pen += [float(1e3 * z[f"penetration_{b}"].mean()) for z in zs]
                     t_s += sum(float(z["synth_seconds"]) for z in zs)
@@ -294,10 +295,12 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                 per_seed = 100 * np.mean(per_obj, axis=0)
                 q_ok = np.concatenate(qs) if qs else np.zeros((0, 1))
                 robust = {}
-                if len(per_obj_r) == len(per_obj):      # robust only where every object has it
-                    r_seed = 100 * np.mean(per_obj_r, axis=0)
+                r_ok = ~np.isnan(per_obj_r).any(axis=0)     # robust only over seeds every object has
+                if r_ok.any():
+                    r_seed = 100 * np.mean(np.asarray(per_obj_r)[:, r_ok], axis=0)
                     robust = dict(robust_mean=float(r_seed.mean()), robust_std=float(r_seed.std()),
-                                  robust_per_seed=r_seed.tolist())
+                                  robust_per_seed=r_seed.tolist(),
+                                  robust_seeds=[s for s, k in zip(cfg.seeds, r_ok) if k])
                 res[(hand, split, b)] = dict(
                     **robust,
                     mean=float(per_seed.mean()), std=float(per_seed.std()), per_seed=per_seed.tolist(),
@@ -317,7 +320,12 @@ def table_rows(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> tupl
 
     def cell(r, key):
         c = f"{r[key + 'mean']:.1f} +- {r[key + 'std']:.1f}"
-        return c if r["n_objects"] == r["n_expected"] else c + f" ({r['n_objects']}/{r['n_expected']} obj)"
+        if r["n_objects"] != r["n_expected"]:
+            c += f" ({r['n_objects']}/{r['n_expected']} obj)"
+        seeds = r.get(key + "seeds")
+        if seeds is not None and len(seeds) < len(cfg.seeds):
+            c += f" (seed{'s' if len(seeds) > 1 else ''} {','.join(map(str, seeds))})"
+        return c
 
     rows = []
     for b in cfg.backends:

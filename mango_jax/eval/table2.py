@@ -247,10 +247,17 @@ def _avg(res: dict, hands_: list[str], split: str, b: str, key: str) -> dict | N
     rows = [res[(h, split, b)] for h in hands_ if f"{key}per_seed" in res.get((h, split, b), {})]
     if not rows:
         return None
-    seeds = np.mean(np.asarray([r[f"{key}per_seed"] for r in rows], float), axis=0)
+    vals, subset = [r[f"{key}per_seed"] for r in rows], None
+    if key:   # robust labels may cover fewer seeds than the nominal ones: the seeds every hand has
+        common = sorted(set.intersection(*(set(r[f"{key}seeds"]) for r in rows)))
+        if not common:
+            return None
+        vals = [[r[f"{key}per_seed"][r[f"{key}seeds"].index(s)] for s in common] for r in rows]
+        subset = common if len(common) < len(rows[0]["per_seed"]) else None
+    seeds = np.mean(np.asarray(vals, float), axis=0)
     full = all(r["n_objects"] == r["n_expected"] for r in rows) and len(rows) == len(hands_)
     return dict(mean=float(seeds.mean()), std=float(seeds.std()), per_seed=seeds.tolist(),
-                n_hands=len(rows), of_hands=len(hands_), complete=full)
+                n_hands=len(rows), of_hands=len(hands_), complete=full, seeds_subset=subset)
 
 
 def oracle_summary(out: Path, name: str) -> dict | None:
@@ -307,6 +314,8 @@ def _cell(c: dict | None) -> str:
     if not c:
         return "-"
     s = f"{c['mean']:.1f} +- {c['std']:.1f}"
+    if c.get("seeds_subset"):
+        s += f" (seed{'s' if len(c['seeds_subset']) > 1 else ''} {','.join(map(str, c['seeds_subset']))})"
     if c["n_hands"] < c["of_hands"]:
         return s + f" ({c['n_hands']}/{c['of_hands']} hands)"
     return s if c["complete"] else s + " (partial objects)"
