@@ -310,6 +310,11 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
     return res
 
 
+def seeds_note(seeds: list[int]) -> str:
+    """A cell's suffix when it covers only some of the seeds (robust labels still missing for the rest)."""
+    return f" (seed{'s' if len(seeds) > 1 else ''} {','.join(map(str, seeds))})"
+
+
 def table_rows(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> tuple[list[str], list[list[str]]]:
     """Table I in the paper's layout: columns (split, hand), one row per method x judge, and the
     robust success of each judge where it was measured. Returns (columns, rows of cells)."""
@@ -324,7 +329,7 @@ def table_rows(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> tupl
             c += f" ({r['n_objects']}/{r['n_expected']} obj)"
         seeds = r.get(key + "seeds")
         if seeds is not None and len(seeds) < len(cfg.seeds):
-            c += f" (seed{'s' if len(seeds) > 1 else ''} {','.join(map(str, seeds))})"
+            c += seeds_note(seeds)
         return c
 
     rows = []

@@ -315,7 +315,7 @@ def _cell(c: dict | None) -> str:
         return "-"
     s = f"{c['mean']:.1f} +- {c['std']:.1f}"
     if c.get("seeds_subset"):
-        s += f" (seed{'s' if len(c['seeds_subset']) > 1 else ''} {','.join(map(str, c['seeds_subset']))})"
+        s += table1.seeds_note(c["seeds_subset"])
     if c["n_hands"] < c["of_hands"]:
         return s + f" ({c['n_hands']}/{c['of_hands']} hands)"
     return s if c["complete"] else s + " (partial objects)"
