@@ -18,9 +18,11 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The suite is compile-bound (XLA on one core per process): one pytest worker per core, a test
-# file's tests kept on one worker so its module fixtures are built once.
-TEST_WORKERS ?= 2
+# The suite is compile-bound (XLA on one core per process) and its processes often wait (CLI
+# subprocesses, the two-process run, serial stretches of compilation): three workers on CI's two
+# cores finish sooner than two (RESULTS.md, "`make test` wall time"); a test file's tests stay on
+# one worker so its module fixtures are built once.
+TEST_WORKERS ?= 3
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=25
 
