@@ -275,6 +275,13 @@ def test_nan_vertex_in_an_object_mesh(tmp_path, capsys):
     assert "nanbox.obj" in err and "NaN" in err
 
 
+def test_decompose_unknown_decomposition_names_the_valid_ones(tmp_path, capsys):
+    assert _run(["objects", "decompose", OBJ, "--decompositions", "default,finer",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "error: unknown decomposition 'finer'; valid: ['default', 'fine']" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()       # nothing started, not even the default one
+
+
 def test_decompose_all_checks_every_mesh_before_any_coacd_run(tmp_path, monkeypatch, capsys):
     from mango_jax.objects import cli as ocli, decompose
     nan1, nan2 = tmp_path / "nanbox.obj", tmp_path / "nanbox2.obj"

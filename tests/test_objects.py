@@ -98,16 +98,22 @@ def test_surface_samples_on_surface_with_outward_normals():
     assert np.array_equal(p1, p2) and not np.array_equal(p1, p3)
 
 
-def test_committed_decompositions_cover_benchmark_and_respect_bounds(all_loaded):
+@pytest.mark.parametrize("label", ["default", "fine"])
+def test_committed_decompositions_cover_benchmark_and_respect_bounds(all_loaded, label):
+    """Both decompositions the simulation test uses (the nominal 8 hulls and the robust variant's
+    16) are package data: judging never waits for CoACD on a fresh machine."""
+    from mango_jax.sim.variants import FINE_DECOMPOSITION
+    cfg = {"default": CFG, "fine": FINE_DECOMPOSITION}[label]
     committed, _ = objects.cache_dirs()
     errors = []
     for name, obj in all_loaded.items():
-        path = committed / decompose._cache_name(obj, CFG)
-        assert path.is_file(), f"{name}: run `python -m mango_jax objects decompose --all --out {committed}`"
+        path = committed / decompose._cache_name(obj, cfg)
+        assert path.is_file(), (f"{name}: run `python -m mango_jax objects decompose --all "
+                                f"--decompositions {label} --out {committed}`")
         hulls = objects.load_hulls(path)
-        assert 1 <= len(hulls) <= CFG.max_hulls
+        assert 1 <= len(hulls) <= cfg.max_hulls
         for h in hulls:
-            assert 4 <= len(h.vertices) <= CFG.max_vertices_per_hull
+            assert 4 <= len(h.vertices) <= cfg.max_vertices_per_hull
             assert h.is_watertight and h.volume > 0
             assert h.is_convex
         if obj.mesh.is_watertight:  # only these have a trustworthy reference volume
@@ -135,6 +141,11 @@ def test_fresh_decomposition_and_cache_hit(tmp_path, monkeypatch):
     assert len(again) == len(hulls)
     for a, b in zip(hulls, again):
         np.testing.assert_allclose(a.vertices, b.vertices, atol=1e-6)
+    # filling another folder (the committed cache) copies the user cache's file, bit for bit
+    out = tmp_path / "commit"
+    rec, = decompose.decompose_all(["contactdb+hammer"], out, cfg)
+    assert not rec["cached"] and rec["hulls"] == len(hulls)
+    assert (out / files[0].name).read_bytes() == files[0].read_bytes()
 
 
 def test_bounded_hull_simplifies_to_vertex_bound():

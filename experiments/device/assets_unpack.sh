@@ -2,5 +2,4 @@
 mkdir -p /tmp/assets /tmp/cache
 [ -d /tmp/assets/objects ] || tar xJf .devassets/objects.tar.xz -C /tmp/assets
 [ -d /tmp/assets/hands ] || tar xJf .devassets/hands.tar.xz -C /tmp/assets
-[ -d .devassets/cache/convex ] && cp -rn .devassets/cache/convex /tmp/cache/ 2>/dev/null
 export MANGO_ASSETS=/tmp/assets MANGO_CACHE=/tmp/cache

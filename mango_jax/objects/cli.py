@@ -1,6 +1,7 @@
 """CLI: ``python -m mango_jax objects {decompose,fidelity}``.
 
-* ``decompose [--all | NAME ...] [--out DIR]``: precompute convex decompositions (cached);
+* ``decompose [--all | NAME ...] [--out DIR] [--decompositions default,fine]``: precompute convex
+  decompositions (cached; ``fine`` is the robust test's 16-hull variant);
 * ``fidelity [--all | NAME ...] --json OUT.json --markdown OUT.md [--decompositions default,fine]
   [--modes hulls,primitives] [--skip-uncached] [--config.KEY=VALUE ...]`` (or ``--from-json
   F.json --markdown OUT.md``: the report again from an earlier run's JSON): distance from each
@@ -98,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     d.add_argument("--all", action="store_true", help="all benchmark objects")
     d.add_argument("--out", type=Path, default=None,
                    help="output dir (default: the user cache; mango_jax/data/convex to commit)")
+    d.add_argument("--decompositions", default="default",
+                   help="comma-separated: default (8 hulls), fine (16 hulls, the robust variant)")
     f = sub.add_parser("fidelity", help="mesh surface -> collision surface distance, volume",
                        description="Config overrides: --config.KEY=VALUE (e.g. "
                                    "--config.primitives.tolerance=0.0005, --config.fidelity.n_surface=5000).")
@@ -130,10 +133,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.cmd == "fidelity":
             return _fidelity(args, rest)
+        decomps = _decompositions(args.decompositions, DecompositionConfig())
         out = args.out or cache_dirs()[1]
         ensure_writable(out, "decomposition folder")
-        for r in decompose_all(args.names if not args.all else assets.all_objects(), out):
-            print(json.dumps(r), flush=True)
+        for label, cfg in decomps.items():
+            for r in decompose_all(args.names if not args.all else assets.all_objects(), out, cfg):
+                print(json.dumps({"decomposition": label, **r}), flush=True)
     except (OutputPathError, ValueError, KeyError, FileNotFoundError) as e:
         print(f"error: {e.args[0] if isinstance(e, KeyError) and e.args else e}", file=sys.stderr)
         return 2

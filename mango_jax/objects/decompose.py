@@ -12,6 +12,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import shutil
 import time
 from pathlib import Path
 
@@ -176,8 +177,15 @@ def decompose_all(names: list[str], out: Path, cfg: DecompositionConfig = Decomp
         path = out / _cache_name(obj, cfg)
         t = time.perf_counter()
         cached = path.is_file()
+        # a result already in either cache is copied, not recomputed (CoACD takes seconds to
+        # minutes per object): filling the committed folder from the user cache costs nothing
+        hit = next((d / path.name for d in cache_dirs() if (d / path.name).is_file()), None)
         if cached:
             hulls = load_hulls(path)
+        elif hit is not None:
+            hulls = load_hulls(hit)
+            with atomic_path(path) as tmp:
+                shutil.copyfile(hit, tmp)
         else:
             hulls = _run_coacd(obj.mesh, cfg)
             save_hulls(path, hulls, {"name": obj.name, "config": dataclasses.asdict(cfg),
