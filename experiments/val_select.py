@@ -46,6 +46,23 @@ def summarise(folder: str | Path) -> dict:
     return out
 
 
+def paired(base: str | Path, other: str | Path, hands: list[str]) -> dict:
+    """{hand: (both, base only, other only, neither)}: per-grasp C success of two folders whose
+    grasp i of a file is drawn from the same keys (e.g. ``realise.restarts`` 1 and K), over the
+    (hand, object) files both have."""
+    out = {}
+    for h in hands:
+        n = np.zeros(4, int)
+        for f in sorted((Path(other) / h / "cmap.train").glob("*.npz")):
+            g = Path(base) / h / "cmap.train" / f.name
+            if not g.is_file():
+                continue
+            a, b = np.load(g)["success_c"], np.load(f)["success_c"]
+            n += [int(np.sum(a & b)), int(np.sum(a & ~b)), int(np.sum(~a & b)), int(np.sum(~a & ~b))]
+        out[h] = tuple(int(x) for x in n)
+    return out
+
+
 def figure(runs: dict, hands: list[str], path: str | Path) -> None:
     """Grouped bars: success per seen hand and the average, one bar per release."""
     import matplotlib
@@ -74,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--figure", default=None, help="also draw the table as grouped bars (PNG)")
     p.add_argument("--device", default="this CPU", help="the machine, for the record")
     p.add_argument("--command", default=None, help="the commands that made the folders, for the record")
+    p.add_argument("--paired", action="store_true",
+                   help="also count, per hand, grasps held by the first run only and by each other run only")
     a = p.parse_args(argv)
     try:
         runs = {}
@@ -90,12 +109,21 @@ def main(argv: list[str] | None = None) -> int:
     rows = [[n, *(f"{r[h]:.1f}" for h in hands), f"{r['seen_avg']:.1f}", r["grasps"], r["objects"]]
             for n, r in runs.items()]
     print(records.render(dict(columns=columns, rows=rows, date="", commit="", device="", command="")).split("\n\n")[0])
+    pairs = {}
+    if a.paired:
+        base = a.run[0].partition("=")[2]
+        for spec in a.run[1:]:
+            name, _, folder = spec.partition("=")
+            pairs[name] = paired(base, folder, hands)
+            for h, (both, b_only, o_only, neither) in pairs[name].items():
+                print(f"{name} against {a.run[0].partition('=')[0]}, {h}: held by both {both}, by the first "
+                      f"only {b_only}, by {name} only {o_only}, by neither {neither}")
     if a.figure:
         figure(runs, hands, a.figure)
     if a.record:
         records.write_record(a.record, command=a.command or "python experiments/val_select.py " + " ".join(
             sys.argv[1:] if argv is None else argv), device=a.device, columns=columns, rows=rows,
-            numbers={n: r for n, r in runs.items()})
+            numbers={n: r for n, r in runs.items()} | ({"paired": pairs} if pairs else {}))
     return 0
 
 

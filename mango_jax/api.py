@@ -53,19 +53,29 @@ def synthesize(model, hm: handmodel.HandModel, prims: fields.PrimitiveSet, key: 
 
     model: a released field model (``load_field_model()``); hm: the hand's HandModel; prims: the
     object's PrimitiveSet (G as the model was trained with); cfg: optim.RealiseConfig. Each grasp
-    starts from its own pre-grasp q0 (``initial_q``) with its own latent z ~ N(0, I). Jittable end
-    to end with ``n`` (and cfg) static: ``jax.jit(synthesize, static_argnames=("n", "cfg"))``;
-    one compilation per hand serves every object of the padded shape.
+    starts from its own pre-grasp q0 (``initial_q``) with its own latent z ~ N(0, I); with
+    ``cfg.restarts`` = K > 1 from K such draws, keeping the realisation of lowest final energy
+    (the first draw is the K = 1 grasp, so the two settings are paired). Jittable end to end with
+    ``n`` (and cfg) static: ``jax.jit(synthesize, static_argnames=("n", "cfg"))``; one
+    compilation per hand serves every object of the padded shape.
     """
-    from mango_jax.optim import RealiseConfig, realise_batch
+    from mango_jax.optim import RealiseConfig, best_of, realise_batch
     from mango_jax.train.field import predict_field
     cfg = cfg or RealiseConfig(field=model.cfg.fields)
     if prims.mu.ndim != 2 or prims.mu.shape[-1] != 3:
         raise ValueError(f"prims must be one object's PrimitiveSet with mu [G, 3], got {prims.mu.shape}")
     prims = fields.with_sigma_floor(prims, model.cfg.data.sigma_floor)   # as the model was trained
     k0, kz = jax.random.split(key)
-    q0 = jax.vmap(lambda k: handmodel.initial_q(k, hm, prims, model.cfg.data.init))(jax.random.split(k0, n))
-    z = jax.random.normal(kz, (n, model.cfg.net.dz))
-    m_hat = jax.vmap(lambda q, zi: predict_field(model, hm, prims, q, zi))(q0, z)
-    q, _ = realise_batch(hm, prims, m_hat, q0, cfg)
-    return q, m_hat
+    draw = lambda r, k: jax.random.fold_in(k, r) if r else k     # draw 0: the single-start keys
+    q0 = jnp.concatenate([jax.vmap(lambda k: handmodel.initial_q(k, hm, prims, model.cfg.data.init))(
+        jax.random.split(draw(r, k0), n)) for r in range(cfg.restarts)])               # [K n, Q]
+    z = jnp.concatenate([jax.random.normal(draw(r, kz), (n, model.cfg.net.dz))
+                         for r in range(cfg.restarts)])                                  # [K n, dz]
+    m_hat = jax.vmap(lambda q, zi: predict_field(model, hm, prims, q, zi))(q0, z)      # [K n, N, G]
+    q, info = realise_batch(hm, prims, m_hat, q0, cfg)
+    if cfg.restarts == 1:
+        return q, m_hat
+    k = cfg.restarts
+    q, kept = best_of(q.reshape(k, n, -1), dict(loss=info["loss"].reshape(k, n),
+                                                m_hat=m_hat.reshape(k, n, *m_hat.shape[1:])))
+    return q, kept["m_hat"]

@@ -67,6 +67,31 @@ def test_synthesize_applies_the_release_sigma_floor(release):
     assert not np.allclose(np.asarray(q_c), np.asarray(q_a))   # the floor changes the grasps
 
 
+def test_synthesize_restarts_keep_the_lowest_energy_draw(release):
+    """restarts = K realises each grasp from K (q0, z) draws, the first being the single-start
+    grasp, and keeps the lowest final energy: never above the single start's, equal to it where
+    the first draw is kept, and below it on at least one grasp of six."""
+    from mango_jax.optim import realise as R
+    fm = T.load_release(release)
+    hm = handmodel.hand_model("barrett")
+    prims = api.load_primitives("contactdb+cube_medium")
+    one, three = RealiseConfig(steps=4), RealiseConfig(steps=4, restarts=3)
+    synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
+    q1, m1 = synth(fm, hm, prims, jax.random.key(0), n=6, cfg=one)
+    q3, m3 = synth(fm, hm, prims, jax.random.key(0), n=6, cfg=three)
+    assert q3.shape == q1.shape and m3.shape == m1.shape
+    energy = jax.vmap(lambda q, m: R.loss_terms(hm, prims, m, q, one)["loss"])
+    e1, e3 = np.asarray(energy(q1, m1)), np.asarray(energy(q3, m3))
+    assert np.all(e3 <= e1 + 1e-4 * np.abs(e1))
+    first = np.all(np.isclose(np.asarray(m3), np.asarray(m1), rtol=1e-5, atol=1e-6), axis=(1, 2))
+    np.testing.assert_allclose(np.asarray(q3)[first], np.asarray(q1)[first], atol=1e-5)
+    assert (~first).any() and np.all(e3[~first] < e1[~first])
+    hands.check_q(hands.load_hand("barrett"), np.asarray(q3))
+    with pytest.raises(ValueError, match="restarts"):
+        RealiseConfig(restarts=0).validate()
+
+
+
 def test_table1_run_resumes_and_tabulates(release, tmp_path):
     cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=2, seeds=(0, 1),
                             objects_limit=1, backends=("c",), nthread=2, release=str(release),

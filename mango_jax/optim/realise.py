@@ -70,13 +70,17 @@ class RealiseConfig:
     # oracle on validation grasps (experiments/results/realise_oracle.md). A deviation from the
     # paper's text.
     pen_nearest: str = "euclidean"
+    # Starts per grasp in ``mango_jax.synthesize``: each grasp is realised from this many
+    # (q0, z) draws and the one of lowest final energy is kept (``best_of``; no simulation). 1 is
+    # the paper's single start; realise() itself always runs one.
+    restarts: int = 1
 
     def validate(self) -> None:
         for name in ("field", "pen_nearest"):
             if getattr(self, name) not in fields.KINDS:
                 raise ValueError(f"RealiseConfig.{name}={getattr(self, name)!r}; valid: {fields.KINDS}")
-        if self.steps < 0 or self.pen_k < 1 or self.self_k < 1:
-            raise ValueError("RealiseConfig: steps must be >= 0 and pen_k, self_k >= 1")
+        if self.steps < 0 or self.pen_k < 1 or self.self_k < 1 or self.restarts < 1:
+            raise ValueError("RealiseConfig: steps must be >= 0 and pen_k, self_k, restarts >= 1")
         if not (self.lr > 0 and self.lr_trans > 0 and 0 <= self.lr_final <= 1):
             raise ValueError("RealiseConfig: lr, lr_trans must be > 0 and lr_final in [0, 1]")
 
