@@ -70,15 +70,15 @@ def test_synthesize_applies_the_release_sigma_floor(release):
 def test_synthesize_restarts_keep_the_lowest_energy_draw(release):
     """restarts = K realises each grasp from K (q0, z) draws, the first being the single-start
     grasp, and keeps the lowest final energy: never above the single start's, equal to it where
-    the first draw is kept, and below it on at least one grasp of six."""
+    the first draw is kept, and below it on at least one grasp of three."""
     from mango_jax.optim import realise as R
     fm = T.load_release(release)
     hm = handmodel.hand_model("barrett")
     prims = api.load_primitives("contactdb+cube_medium")
     one, three = RealiseConfig(steps=4), RealiseConfig(steps=4, restarts=3)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
-    q1, m1 = synth(fm, hm, prims, jax.random.key(0), n=6, cfg=one)
-    q3, m3 = synth(fm, hm, prims, jax.random.key(0), n=6, cfg=three)
+    q1, m1 = synth(fm, hm, prims, jax.random.key(0), n=3, cfg=one)    # the other tests' compilation
+    q3, m3 = synth(fm, hm, prims, jax.random.key(0), n=3, cfg=three)
     assert q3.shape == q1.shape and m3.shape == m1.shape
     energy = jax.vmap(lambda q, m: R.loss_terms(hm, prims, m, q, one)["loss"])
     e1, e3 = np.asarray(energy(q1, m1)), np.asarray(energy(q3, m3))
