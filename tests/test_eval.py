@@ -91,7 +91,6 @@ def test_synthesize_restarts_keep_the_lowest_energy_draw(release):
         RealiseConfig(restarts=0).validate()
 
 
-
 def test_table1_run_resumes_and_tabulates(release, tmp_path):
     cfg = table1.EvalConfig(splits=("cmap.test",), hands=("barrett",), n_per_object=2, seeds=(0, 1),
                             objects_limit=1, backends=("c",), nthread=2, release=str(release),
