@@ -101,6 +101,10 @@ def test_mango_grasp_bad_inputs(tmp_path, capsys):
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "URDF" in err          # the hand is resolved first: a folder without a URDF
+    assert main(["grasp", "--hand", str(tmp_path), "--object", str(mesh), "--restarts", "0",
+                 "--out", str(tmp_path / "r")]) == 2
+    assert "--restarts 0: use 1 (one start per grasp) or more" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()        # refused before anything is written
 
 
 def test_dae_hand_converts(tmp_path):

@@ -1,5 +1,5 @@
 """``python -m mango_jax grasp --hand H --object O [-n 64] --out DIR [--preset tiny|cpu|gpu]
-[--config.KEY=VALUE ...]``: grasps of any hand on any object (:mod:`mango_jax.grasp.pipeline`).
+[--restarts K] [--config.KEY=VALUE ...]``: grasps of any hand on any object (:mod:`mango_jax.grasp.pipeline`).
 ``--config.*`` overrides the Gaussian fit's config (``mango_jax.gaussians.config``)."""
 from __future__ import annotations
 
@@ -27,6 +27,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--preset", default="auto", choices=PRESETS,
                    help="Gaussian fit preset (auto: gpu with an accelerator, else cpu; tiny: tests)")
     p.add_argument("--release", default=None, help="field model release (default: the packaged one)")
+    p.add_argument("--restarts", type=int, default=1,
+                   help="starts per grasp, the lowest final energy kept (default 1; 4 costs 4x the "
+                        "synthesis and held more grasps on the training objects, see RESULTS.md)")
     args, rest = p.parse_known_args(argv)
     from mango_jax import config as config_lib
     from mango_jax.grasp import pipeline
@@ -42,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
             cfg = base[args.preset]()
         cfg = gcfg.override(cfg, overrides)
         summary = pipeline.run(args.hand, args.object, args.n, args.out, fit_cfg=cfg,
-                               seed=args.seed, backend=args.backend, release=args.release)
+                               seed=args.seed, backend=args.backend, release=args.release,
+                               restarts=args.restarts)
     except (pipeline.GraspError, HandError, ValueError, FileNotFoundError, KeyError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

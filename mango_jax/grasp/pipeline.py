@@ -256,16 +256,21 @@ def _versions() -> dict:
 
 
 def run(hand: str, obj: str, n: int, out: str | os.PathLike, fit_cfg=None, seed: int = 0,
-        backend: str = "auto", release: str | None = None, resolved_hand: tuple | None = None) -> dict:
+        backend: str = "auto", release: str | None = None, resolved_hand: tuple | None = None,
+        restarts: int = 1) -> dict:
     """The whole pipeline; returns the summary (also written to ``out/summary.json``).
-    ``resolved_hand``: :func:`resolve_hand`'s result for ``hand`` where the caller has it already."""
+    ``resolved_hand``: :func:`resolve_hand`'s result for ``hand`` where the caller has it already.
+    ``restarts``: starts per grasp, the lowest final energy kept (``RealiseConfig.restarts``)."""
     import jax
     from mango_jax import api, sim
     from mango_jax.gaussians import config as gcfg
     from mango_jax.hands import handmodel
+    from mango_jax.optim import RealiseConfig
     from mango_jax.train import field as field_train
     if n < 1:
         raise GraspError(f"-n {n}: ask for at least one grasp")
+    if restarts < 1:
+        raise GraspError(f"--restarts {restarts}: use 1 (one start per grasp) or more")
     # both folders probed before any work (OutputPathError names the path and the fix)
     out = ensure_writable(out, "grasp output folder (--out)")
     cache = ensure_writable(cache_root(out), f"cache folder (${CACHE_ENV}, else <out>/cache)")
@@ -291,7 +296,8 @@ def run(hand: str, obj: str, n: int, out: str | os.PathLike, fit_cfg=None, seed:
     t = time.perf_counter()
     hm = handmodel.hand_model(h)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
-    q, _ = synth(fm, hm, prims, jax.random.key(seed), n=n)
+    rcfg = RealiseConfig(field=fm.cfg.fields, restarts=restarts)
+    q, _ = synth(fm, hm, prims, jax.random.key(seed), n=n, cfg=rcfg)
     q = np.asarray(jax.block_until_ready(q), np.float32)
     times["synthesize"] = time.perf_counter() - t
     _say(f"simulation test ({sim.default_backend() if backend == 'auto' else backend}) ...")
@@ -313,7 +319,7 @@ def run(hand: str, obj: str, n: int, out: str | os.PathLike, fit_cfg=None, seed:
     renderer = picture_grid(scene, q, success, np.asarray(res.displacement), out / "grasps.png")
     times["write"] = time.perf_counter() - t
     summary = dict(hand=hand_name, hand_input=hand, hand_info=hand_info, object=o.name,
-                   object_input=obj, object_info=obj_info, n=n, seed=seed,
+                   object_input=obj, object_info=obj_info, n=n, seed=seed, restarts=restarts,
                    n_success=int(success.sum()), success_rate=float(success.mean()),
                    backend=res.backend, release=str(release or field_train.RELEASE),
                    cache=str(cache), times_s={k: round(v, 3) for k, v in times.items()}, renderer=renderer,
