@@ -27,7 +27,9 @@ cfg, params = mj.pretrain.load_release(assets.package_data("robot_encoder.msgpac
 assert cfg.encoder.dim == 512 and params["encoder"]
 assert len(mj.graspdata.load_grasps(sys.argv[2])["q"]) > 1000
 assert mj.load_primitives("ycb+banana").mu.shape == (256, 3)
-assert len(list(objects.cache_dirs()[0].glob("*.npz"))) == 87
+# two decompositions (the nominal 8 hulls, the robust variant's 16), each of all 87 objects
+keys = [p.stem.rsplit("_", 1)[1] for p in objects.cache_dirs()[0].glob("*.npz")]
+assert sorted(keys.count(k) for k in set(keys)) == [87, 87], sorted(set(keys))
 print("package data ok")
 """
 
