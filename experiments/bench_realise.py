@@ -1,9 +1,10 @@
 """Synthesis speed of the main job (field network + realisation, no simulation), issue 19 item 5.
 
     python experiments/bench_realise.py [--hands shadowhand,allegro,barrett,sharpawave]
-        [--object ycb+mustard_bottle] [--batches 100,1000] [--repeats 3] [--out results.json]
+        [--object ycb+mustard_bottle] [--batches 100,1000] [--repeats 3] [--restarts 1] [--out results.json]
 
-Times ``jax.jit(mango_jax.synthesize)`` with the committed release and the default RealiseConfig:
+Times ``jax.jit(mango_jax.synthesize)`` with the committed release and the default RealiseConfig
+(``--restarts K``: K starts per grasp, each batch's grasps/s counts the n grasps kept, not the K n runs):
 the first call (compilation included) and then the best of ``--repeats`` calls on new keys.
 Prints one JSON line per (hand, batch): grasps/s, ms per batch, compile s, device.
 ``--reference-field`` times the field as it was computed before the fused form (R^T (p - mu) by
@@ -32,15 +33,15 @@ def einsum_field(points, prims, kind="mahalanobis", eps=1e-12):
     return jnp.sqrt(jnp.sum(jnp.square(u), axis=-1) + eps)
 
 
-def bench(fm, hm, prims, batch: int, repeats: int) -> dict:
+def bench(fm, hm, prims, batch: int, repeats: int, cfg=None) -> dict:
     fn = jax.jit(mj.synthesize, static_argnames=("n", "cfg"))
     t = time.perf_counter()
-    jax.block_until_ready(fn(fm, hm, prims, jax.random.key(0), n=batch))
+    jax.block_until_ready(fn(fm, hm, prims, jax.random.key(0), n=batch, cfg=cfg))
     compile_s = time.perf_counter() - t
     best = float("inf")
     for r in range(repeats):
         t = time.perf_counter()
-        jax.block_until_ready(fn(fm, hm, prims, jax.random.key(1 + r), n=batch))
+        jax.block_until_ready(fn(fm, hm, prims, jax.random.key(1 + r), n=batch, cfg=cfg))
         best = min(best, time.perf_counter() - t)
     return dict(batch=batch, ms_per_batch=round(1e3 * best, 2), grasps_per_s=round(batch / best, 1),
                 first_call_s=round(compile_s, 2))
@@ -52,6 +53,7 @@ def main(argv=None) -> int:
     p.add_argument("--object", default="ycb+mustard_bottle")
     p.add_argument("--batches", default="100,1000")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--restarts", type=int, default=1, help="starts per grasp (RealiseConfig.restarts)")
     p.add_argument("--out", default=None)
     p.add_argument("--record", default=None, help="also write a results record (eval.records) here")
     p.add_argument("--reference-field", action="store_true",
@@ -64,14 +66,19 @@ def main(argv=None) -> int:
         fields.field = einsum_field
     if a.out:
         fileio.ensure_writable(a.out, "--out", is_dir=False)
+    if a.restarts < 1:
+        p.error(f"--restarts must be >= 1, got {a.restarts}")
     fm = mj.load_field_model()
+    from mango_jax.optim import RealiseConfig
+    cfg = None if a.restarts == 1 else RealiseConfig(field=fm.cfg.fields, restarts=a.restarts)
     prims = mj.load_primitives(a.object)
     dev = jax.devices()[0]
     rows = []
     for h in [h for h in a.hands.split(",") if h]:
         hm = mj.hand_model(mj.load_hand(h))
         for b in batches:
-            r = dict(hand=h, object=a.object, device=dev.device_kind, platform=dev.platform, **bench(fm, hm, prims, b, a.repeats))
+            r = dict(hand=h, object=a.object, device=dev.device_kind, platform=dev.platform,
+                     restarts=a.restarts, **bench(fm, hm, prims, b, a.repeats, cfg))
             print(json.dumps(r), flush=True)
             rows.append(r)
             if a.out:      # after every row: a call cut short keeps what it measured
@@ -89,7 +96,8 @@ def main(argv=None) -> int:
             device=f"{dev.device_kind} ({dev.platform}){', ' + a.device_note if a.device_note else ''}",
             columns=cols, rows=[[r["hand"], r["batch"], r["grasps_per_s"], r["ms_per_batch"],
                                  r["first_call_s"]] for r in rows],
-            numbers=dict(rows=rows), note=f"object {a.object}, best of {a.repeats} calls after the first"
+            numbers=dict(rows=rows), note=f"object {a.object}, best of {a.repeats} calls after the first, "
+            f"{a.restarts} start(s) per grasp"
             + (", the einsum field of before the fused form" if a.reference_field else ""))
     return 0
 

@@ -67,11 +67,15 @@ def synthesize(model, hm: handmodel.HandModel, prims: fields.PrimitiveSet, key: 
     prims = fields.with_sigma_floor(prims, model.cfg.data.sigma_floor)   # as the model was trained
     k0, kz = jax.random.split(key)
     draw = lambda r, k: jax.random.fold_in(k, r) if r else k     # draw 0: the single-start keys
-    q0 = jnp.concatenate([jax.vmap(lambda k: handmodel.initial_q(k, hm, prims, model.cfg.data.init))(
-        jax.random.split(draw(r, k0), n)) for r in range(cfg.restarts)])               # [K n, Q]
-    z = jnp.concatenate([jax.random.normal(draw(r, kz), (n, model.cfg.net.dz))
-                         for r in range(cfg.restarts)])                                  # [K n, dz]
-    m_hat = jax.vmap(lambda q, zi: predict_field(model, hm, prims, q, zi))(q0, z)      # [K n, N, G]
+    q0 = jnp.stack([jax.vmap(lambda k: handmodel.initial_q(k, hm, prims, model.cfg.data.init))(
+        jax.random.split(draw(r, k0), n)) for r in range(cfg.restarts)])                # [K, n, Q]
+    z = jnp.stack([jax.random.normal(draw(r, kz), (n, model.cfg.net.dz))
+                   for r in range(cfg.restarts)])                                          # [K, n, dz]
+    fields_of = jax.vmap(lambda q, zi: predict_field(model, hm, prims, q, zi))           # [n, N, G]
+    # one draw at a time: the pairwise decoder's activations ([n, N, G, width]) are the memory peak,
+    # so K draws at once would need K times the single start's (OOM at n = 1,000, K = 4 on an H100)
+    m_hat = fields_of(q0[0], z[0])[None] if cfg.restarts == 1 else jax.lax.map(lambda a: fields_of(*a), (q0, z))
+    q0, m_hat = q0.reshape(-1, q0.shape[-1]), m_hat.reshape(-1, *m_hat.shape[2:])       # [K n, ...]
     q, info = realise_batch(hm, prims, m_hat, q0, cfg)
     if cfg.restarts == 1:
         return q, m_hat

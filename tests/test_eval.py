@@ -77,6 +77,12 @@ def test_synthesize_restarts_keep_the_lowest_energy_draw(release):
     prims = api.load_primitives("contactdb+cube_medium")
     one, three = RealiseConfig(steps=4), RealiseConfig(steps=4, restarts=3)
     synth = jax.jit(api.synthesize, static_argnames=("n", "cfg"))
+    # the draws' fields are predicted one at a time, so the decoder's activations stay the single
+    # start's and only the realisation grows with K: 1.9x here at K = 3, against 3.2x when all K n
+    # went through the decoder at once (125 GiB at n = 1,000, K = 4 on a GPU)
+    temp = {c.restarts: synth.lower(fm, hm, prims, jax.random.key(0), n=3, cfg=c).compile()
+            .memory_analysis().temp_size_in_bytes for c in (one, three)}   # the calls below reuse these
+    assert temp[3] < 2.5 * temp[1], temp
     q1, m1 = synth(fm, hm, prims, jax.random.key(0), n=3, cfg=one)    # the other tests' compilation
     q3, m3 = synth(fm, hm, prims, jax.random.key(0), n=3, cfg=three)
     assert q3.shape == q1.shape and m3.shape == m1.shape

@@ -3,7 +3,7 @@
 # Synthesis speed (field network + realisation, no simulation) of the package's release on the
 # device's GPU: experiments/bench_realise.py, batches 100 and 1000 (HANDS, default all four).
 # REF=1 first times the einsum field of before the fused form (bench_realise_ref.json), on the
-# same card, so the two arms compare.
+# same card, so the two arms compare. RESTARTS=K times K starts per grasp (bench_realise_r<K>.json).
 set -uo pipefail
 source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 t0=$(date +%s)
@@ -13,6 +13,7 @@ if [ "${REF:-0}" = 1 ]; then
   timeout ${TL_REF:-150} python3 experiments/bench_realise.py --hands $H --batches ${BATCHES:-1000,100} \
     --reference-field --out $OUT/bench_realise_ref.json 2>&1 | grep -v Warn | tee $OUT/bench_realise_ref.log
 fi
-timeout ${TL:-240} python3 experiments/bench_realise.py --hands $H \
-  --batches ${BATCHES:-1000,100} --out $OUT/bench_realise.json 2>&1 | grep -v Warn | tee $OUT/bench_realise.log
+K=${RESTARTS:-1}; [ "$K" = 1 ] && N=bench_realise || N=bench_realise_r$K
+timeout ${TL:-240} python3 experiments/bench_realise.py --hands $H --restarts $K \
+  --batches ${BATCHES:-1000,100} --out $OUT/$N.json 2>&1 | grep -v Warn | tee $OUT/$N.log
 echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
