@@ -179,7 +179,7 @@ def decompose_all(names: list[str], out: Path, cfg: DecompositionConfig = Decomp
         cached = path.is_file()
         # a result already in either cache is copied, not recomputed (CoACD takes seconds to
         # minutes per object): filling the committed folder from the user cache costs nothing
-        hit = next((d / path.name for d in cache_dirs() if (d / path.name).is_file()), None)
+        hit = None if cached else next((d / path.name for d in cache_dirs() if (d / path.name).is_file()), None)
         if cached:
             hulls = load_hulls(path)
         elif hit is not None:
