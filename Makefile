@@ -74,7 +74,7 @@ REPORT := --grasps $(GRASPS) --cache $(BASELINE) --report experiments/results/gr
 # Table I: the released field model on both test splits, judged by the simulation test (resumable).
 EVAL_ARGS ?=
 eval: $(STAMP)
-	$(BIN)/python -m mango_jax eval run --out runs/eval $(EVAL_ARGS) --baseline $(BASELINE) --markdown runs/eval/table1.md
+	$(BIN)/python -m mango_jax eval run --out runs/eval $(EVAL_ARGS) --baseline $(BASELINE) --markdown runs/eval/table1.md --figure runs/eval/table1.png
 
 # Table II: every ablation variant (python -m mango_jax ablations list) trained with the Table I
 # release's schedule and judged with its protocol; runs what is missing (resumable; on a GPU see

@@ -112,7 +112,15 @@ def test_table1_run_resumes_and_tabulates(release, tmp_path):
     assert row["n_objects"] == 1 and len(row["per_seed"]) == 2 and 0 <= row["mean"] <= 100
     md = table1.markdown(res, cfg)
     assert "| mango-jax | c |" in md and "MANGO-Grasp (paper)" in md
+    detail = md.split("\n\n")[1].splitlines()     # the other figures: one row per (split, hand, judge)
+    assert len(detail) == 3 and detail[2].startswith("| cmap.test | barrett | c | 1/1 | ")
+    assert detail[2].split(" | ")[4] == f"{row['mean']:.1f}" and float(detail[2].split(" | ")[-1][:-2]) > 0
     json.dumps({"|".join(k): v for k, v in res.items()})
+    # the picture draws the table's numbers, and the baseline's where one is given
+    base = {("barrett", "cmap.test"): dict(mean=61.0, std=1.0)}
+    drawn = table1.plot(res, cfg, tmp_path / "t1.png", base)
+    assert drawn == {("cmap.test", "barrett", "c"): row["mean"], ("cmap.test", "barrett", "baseline"): 61.0}
+    assert (tmp_path / "t1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_shards_split_the_jobs_and_tabulate_together(release, tmp_path, capsys):

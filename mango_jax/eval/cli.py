@@ -24,6 +24,7 @@ def main(argv: list[str] | None = None) -> int:
                                             "Config overrides: --config.KEY=VALUE.")
     p.add_argument("--out", default="runs/eval")
     p.add_argument("--markdown", default=None, help="also write the table to this file")
+    p.add_argument("--figure", default=None, help="also draw the table as bars into this PNG")
     p.add_argument("--baseline", default=None,
                    help="optimisation-baseline cache (python -m mango_jax data baseline) for its row")
     p.add_argument("--record", default=None,
@@ -43,8 +44,9 @@ def main(argv: list[str] | None = None) -> int:
         shard = (int(i), int(n))
         T.shard_jobs([], shard)                      # checks 0 <= I < N before any work
         ensure_writable(args.out, "--out folder")
-        if args.markdown:
-            ensure_writable(args.markdown, "--markdown file", is_dir=False)
+        for path, what in ((args.markdown, "--markdown file"), (args.figure, "--figure file")):
+            if path:
+                ensure_writable(path, what, is_dir=False)
         if cmd == "run":
             print(json.dumps(T.run(cfg, args.out, progress=not args.no_progress, shard=shard)))
             if shard[1] > 1:          # the other shards' files may not exist yet
@@ -66,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
                      json.dumps({"|".join(k): v for k, v in res.items()}, indent=1) + "\n")
         if args.markdown:
             atomic_write(Path(args.markdown), md + "\n")
+        if args.figure:
+            T.plot(res, saved, args.figure, base)
         if args.record:
             columns, rows = T.table_rows(res, saved, base)
             records.write_record(args.record, command=args.command or "python -m mango_jax eval " + " ".join(

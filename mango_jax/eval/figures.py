@@ -35,3 +35,66 @@ def plot_field(points: np.ndarray, m_star: np.ndarray, m_hat: np.ndarray, mu: np
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_table1(res: dict, splits, hands, unseen, path: str | Path, baseline: dict | None = None,
+                paper: tuple[str, dict] | None = None, title: str = "") -> dict:
+    """Table I as bars, one panel per split: for each hand and judge the success (mean over seeds,
+    +- std as an error bar) with its robust part inside it, the optimisation baseline beside, and
+    the paper's seen-hand average and zero-shot figure as dashed lines.
+
+    res: :func:`mango_jax.eval.table1.table`'s dict; baseline: {(hand, split): {mean, std}};
+    paper: (name, {split: (seen_avg, zero_shot)}). Returns {(split, hand, series): height} of
+    every bar drawn (series: the judge, "<judge>, robust" or "baseline"), so a caller can check the
+    picture against the table."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    backends = sorted({b for (_, _, b) in res})
+    series = backends + (["baseline"] if baseline else [])
+    width = 0.8 / max(len(series), 1)
+    fig, axes = plt.subplots(1, len(splits), figsize=(1.6 + 1.9 * len(hands) * len(splits), 4.6),
+                             sharey=True, squeeze=False)
+    drawn: dict = {}
+    colours = {"c": "tab:blue", "mjx": "tab:orange", "baseline": "0.6"}
+    for ax, split in zip(axes[0], splits):
+        x = np.arange(len(hands))
+        for k, name in enumerate(series):
+            off = x + (k - (len(series) - 1) / 2) * width
+            for i, hand in enumerate(hands):
+                r = (baseline or {}).get((hand, split)) if name == "baseline" else res.get((hand, split, name))
+                if r is None:
+                    continue
+                ax.bar(off[i], r["mean"], width, yerr=r["std"], capsize=2, color=colours.get(name, "tab:green"),
+                       alpha=0.45 if name != "baseline" else 0.8,
+                       label=("optimisation baseline" if name == "baseline" else f"mango-jax, {name}") if i == 0 else None)
+                drawn[(split, hand, name)] = r["mean"]
+                if "robust_mean" in r:
+                    ax.bar(off[i], r["robust_mean"], width, color=colours.get(name, "tab:green"),
+                           label=f"mango-jax, {name}, robust" if i == 0 else None)
+                    drawn[(split, hand, f"{name}, robust")] = r["robust_mean"]
+        if paper and split in paper[1]:
+            seen_avg, zero_shot = paper[1][split]
+            seen_x = [i for i, h in enumerate(hands) if h not in unseen]
+            if seen_x:
+                ax.hlines(seen_avg, min(seen_x) - 0.45, max(seen_x) + 0.45, colors="k", linestyles="--",
+                          label=f"{paper[0]}: seen avg / zero-shot")
+            for i, h in enumerate(hands):
+                if h in unseen:
+                    ax.hlines(zero_shot, i - 0.45, i + 0.45, colors="k", linestyles="--")
+        ax.set_xticks(x, [f"{h}\n(zero-shot)" if h in unseen else h for h in hands])
+        ax.set_title(split)
+        ax.set_ylim(0, 100)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].set_ylabel("success (%)")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return drawn

@@ -354,8 +354,44 @@ def table_rows(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> tupl
     return columns, rows
 
 
-def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
-    """Table I as a markdown table (:func:`table_rows`)."""
-    columns, rows = table_rows(res, cfg, baseline)
+def detail_rows(res: dict, cfg: EvalConfig) -> tuple[list[str], list[list[str]]]:
+    """The other Table I figures per (split, hand, judge): diversity, penetration, synthesis time
+    (the files' ``synth_seconds``, compilation included) and its grasps/s."""
+    unseen = set(assets.split_hands("unseen"))
+    columns = ["split", "hand", "judge", "objects", "success (%)", "robust (%)", "joint diversity (rad)",
+               "penetration at q (mm)", "synthesis s/grasp (compilation included)", "grasps/s"]
+    rows = []
+    for s in cfg.splits:
+        for h in eval_hands(cfg):
+            for b in cfg.backends:
+                r = res.get((h, s, b))
+                if r is None:
+                    continue
+                t = r["s_per_grasp"]
+                rows.append([s, h + (" (zero-shot)" if h in unseen else ""), b, f"{r['n_objects']}/{r['n_expected']}",
+                             f"{r['mean']:.1f}", f"{r['robust_mean']:.1f}" if "robust_mean" in r else "-",
+                             f"{r['diversity']:.3f}", f"{r['penetration_mm']:.2f}", f"{t:.4f}",
+                             f"{1 / t:.3g}" if t > 0 else "-"])
+    return columns, rows
+
+
+def _md(columns: list[str], rows: list[list[str]]) -> str:
     return "\n".join(["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
                      + ["| " + " | ".join(r) + " |" for r in rows])
+
+
+def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
+    """Table I as a markdown table (:func:`table_rows`), then its other figures (:func:`detail_rows`)."""
+    return _md(*table_rows(res, cfg, baseline)) + "\n\n" + _md(*detail_rows(res, cfg))
+
+
+def plot(res: dict, cfg: EvalConfig, path: str | Path, baseline: dict | None = None) -> dict:
+    """:func:`table` drawn as bars (``figures.plot_table1``) beside the paper's MANGO-Grasp row;
+    returns the drawn heights."""
+    from mango_jax.eval import figures
+    name = "MANGO-Grasp (paper)"
+    seeds = f"seed{'s' if len(cfg.seeds) > 1 else ''} " + ",".join(map(str, cfg.seeds))
+    return figures.plot_table1(res, cfg.splits, eval_hands(cfg), set(assets.split_hands("unseen")), path,
+                               baseline=baseline, paper=(name, PAPER_ROWS[name]),
+                               title=f"Table I: {cfg.n_per_object} grasps per object, {seeds}, "
+                                     f"{cfg.realise.restarts} start(s) per grasp")
