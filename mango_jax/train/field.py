@@ -189,7 +189,9 @@ def init_params(key: jax.Array, cfg: FieldTrainConfig, n: int, g: int, d_r: int)
     prims = fields.PrimitiveSet(mu=jax.random.normal(key, (g, 3)) * 0.05,
                                 rot=jnp.tile(jnp.eye(3), (g, 1, 1)), sigma=jnp.full((g, 3), 0.01),
                                 normal=jnp.tile(jnp.array([1.0, 0, 0]), (g, 1)))
-    return net.init(key, z((n, d_r)), z((n, 3)), prims, z((n, d_r)), z((n, 3)), z((cfg.net.dz,)))
+    # jitted: run eagerly, init compiles every op of the network on its own (about 280 programs,
+    # 11 s of a tiny run's start on a CPU), and none of them is big enough for the persistent cache
+    return jax.jit(net.init)(key, z((n, d_r)), z((n, 3)), prims, z((n, d_r)), z((n, 3)), z((cfg.net.dz,)))
 
 
 def loss_fn(params, batch: fd.FieldBatch, key: jax.Array, cfg: FieldTrainConfig):

@@ -139,11 +139,11 @@ def init_params(key: jax.Array, cfg: PretrainConfig, n_keypoints: int) -> dict:
     enc, dec = networks(cfg)
     k_enc, k_dec = jax.random.split(key)
     pts = jnp.zeros((1, n_keypoints, 3), jnp.float32) + jnp.linspace(0, 0.1, n_keypoints)[:, None]
-    p_enc = enc.init(k_enc, pts)
+    p_enc = jax.jit(enc.init)(k_enc, pts)     # jitted: one program, not one per op (train.field.init_params)
     phi = jnp.zeros((1, n_keypoints, cfg.encoder.dim), jnp.float32)
     code = jnp.zeros((1, n_keypoints, cfg.decoder.chain_depth, 4), jnp.float32)
     palm = PalmFrame(rot=jnp.eye(3)[None], pos=jnp.zeros((1, 3)))
-    p_dec = dec.init(k_dec, phi, code, palm)
+    p_dec = jax.jit(dec.init)(k_dec, phi, code, palm)
     return {"encoder": p_enc, "decoder": p_dec}
 
 
