@@ -121,6 +121,29 @@ def test_table1_run_resumes_and_tabulates(release, tmp_path):
     drawn = table1.plot(res, cfg, tmp_path / "t1.png", base)
     assert drawn == {("cmap.test", "barrett", "c"): row["mean"], ("cmap.test", "barrett", "baseline"): 61.0}
     assert (tmp_path / "t1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a second judge that has reached seed 0 only: its cell covers that seed and says so, and the
+    # two judges are compared on the grasps both judged (labels written here: one of two flipped)
+    obj = table1.assets.split_objects("cmap.test")[0]
+    p0 = table1.result_path(tmp_path, "barrett", "cmap.test", obj, 0)
+    z0 = dict(np.load(p0))
+    flipped = z0["success_c"].copy()
+    flipped[0] = ~flipped[0]
+    np.savez(p0, **z0, success_mjx=flipped, penetration_mjx=z0["penetration_c"])
+    cfg2 = dataclasses.replace(cfg, backends=("c", "mjx"))
+    res2 = table1.table(tmp_path, cfg2)
+    assert json.dumps(res2[("barrett", "cmap.test", "c")]) == json.dumps(row)   # C: both seeds still
+    mjx = res2[("barrett", "cmap.test", "mjx")]
+    assert mjx["seeds"] == [0] and mjx["mean"] == pytest.approx(100 * flipped.mean())
+    agree = table1.judge_agreement(tmp_path, cfg2)
+    assert agree == {("barrett", "cmap.test"): dict(
+        grasps=2, seeds=[0], files=1, rate_a=pytest.approx(100 * z0["success_c"].mean()),
+        rate_b=pytest.approx(100 * flipped.mean()),
+        diff=pytest.approx(100 * (flipped.mean() - z0["success_c"].mean())), agreement=50.0)}
+    md2 = table1.markdown(res2, cfg2, None, agree).split("\n\n")
+    assert "| mango-jax | mjx | " in md2[0] and "(seed 0)" in md2[0].splitlines()[3]
+    assert len(md2) == 3 and md2[2].splitlines()[2].startswith("| cmap.test | barrett | 2 (0) | ")
+    assert md2[2].splitlines()[2].endswith("| 50.0 |")
+    assert table1.judge_agreement(tmp_path, cfg) == {}                   # one judge: nothing to compare
 
 
 def test_shards_split_the_jobs_and_tabulate_together(release, tmp_path, capsys):

@@ -62,10 +62,12 @@ def main(argv: list[str] | None = None) -> int:
         res = T.table(args.out, saved)
         base = None if args.baseline is None else baseline_table(
             Path(args.baseline), hand_names=assets.split_hands("seen"), splits=saved.splits)
-        md = T.markdown(res, saved, base)
+        agree = T.judge_agreement(args.out, saved)
+        md = T.markdown(res, saved, base, agree)
         print(md)
-        atomic_write(Path(args.out) / "table1.json",
-                     json.dumps({"|".join(k): v for k, v in res.items()}, indent=1) + "\n")
+        numbers = {"|".join(k): v for k, v in res.items()} | {
+            f"{h}|{s}|mjx-vs-c": v for (h, s), v in agree.items()}
+        atomic_write(Path(args.out) / "table1.json", json.dumps(numbers, indent=1) + "\n")
         if args.markdown:
             atomic_write(Path(args.markdown), md + "\n")
         if args.figure:
@@ -74,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
             columns, rows = T.table_rows(res, saved, base)
             records.write_record(args.record, command=args.command or "python -m mango_jax eval " + " ".join(
                 sys.argv[1:] if argv is None else [cmd, *argv]), device=args.device, columns=columns, rows=rows,
-                config=config_lib.config_to_dict(saved), numbers={"|".join(k): v for k, v in res.items()})
+                config=config_lib.config_to_dict(saved), numbers=numbers)
     except (ValueError, FileNotFoundError, KeyError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -5,6 +5,17 @@ from pathlib import Path
 
 import numpy as np
 
+from mango_jax.assets.fileio import atomic_path
+
+
+def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
+    """Write a matplotlib figure to ``path`` atomically (a reader never sees half a PNG) and close it."""
+    import matplotlib.pyplot as plt
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
 
 def plot_field(points: np.ndarray, m_star: np.ndarray, m_hat: np.ndarray, mu: np.ndarray,
                path: str | Path, title: str = "", vmax: float = 10.0) -> Path:
@@ -30,11 +41,7 @@ def plot_field(points: np.ndarray, m_star: np.ndarray, m_hat: np.ndarray, mu: np
     fig.colorbar(sc, ax=fig.axes, shrink=0.6, label=f"min_j M_ij (sigma units, clipped at {vmax:g})")
     if title:
         fig.suptitle(title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_table1(res: dict, splits, hands, unseen, path: str | Path, baseline: dict | None = None,
@@ -62,17 +69,23 @@ def plot_table1(res: dict, splits, hands, unseen, path: str | Path, baseline: di
         x = np.arange(len(hands))
         for k, name in enumerate(series):
             off = x + (k - (len(series) - 1) / 2) * width
+            labelled = set()        # each series named once, on its first bar
             for i, hand in enumerate(hands):
                 r = (baseline or {}).get((hand, split)) if name == "baseline" else res.get((hand, split, name))
                 if r is None:
                     continue
+                # a judge that covers only some seeds says which (its bars are not the title's seeds)
+                part = f" (seed{'s' if len(r['seeds']) > 1 else ''} {','.join(map(str, r['seeds']))})" \
+                    if "seeds" in r else ""
+                label = "optimisation baseline" if name == "baseline" else f"mango-jax, {name}{part}"
                 ax.bar(off[i], r["mean"], width, yerr=r["std"], capsize=2, color=colours.get(name, "tab:green"),
-                       alpha=0.45 if name != "baseline" else 0.8,
-                       label=("optimisation baseline" if name == "baseline" else f"mango-jax, {name}") if i == 0 else None)
+                       alpha=0.45 if name != "baseline" else 0.8, label=None if name in labelled else label)
+                labelled.add(name)
                 drawn[(split, hand, name)] = r["mean"]
                 if "robust_mean" in r:
                     ax.bar(off[i], r["robust_mean"], width, color=colours.get(name, "tab:green"),
-                           label=f"mango-jax, {name}, robust" if i == 0 else None)
+                           label=None if f"{name}, robust" in labelled else f"mango-jax, {name}, robust")
+                    labelled.add(f"{name}, robust")
                     drawn[(split, hand, f"{name}, robust")] = r["robust_mean"]
         if paper and split in paper[1]:
             seen_avg, zero_shot = paper[1][split]
@@ -88,13 +101,14 @@ def plot_table1(res: dict, splits, hands, unseen, path: str | Path, baseline: di
         ax.set_ylim(0, 100)
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("success (%)")
-    handles, labels = axes[0][0].get_legend_handles_labels()
+    legend = {}                 # label -> handle over every panel (a series may miss a split)
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(lab, h)
+    handles, labels = list(legend.values()), list(legend)
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
     if title:
         fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
     return drawn

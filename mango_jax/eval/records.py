@@ -56,9 +56,14 @@ def _cell(v) -> str:
     return str(v)
 
 
+def markdown_table(columns: list[str], rows: list[list]) -> str:
+    """A markdown table: a header of ``columns``, then one line per row (cells by ``_cell``)."""
+    lines = ["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
+    return "\n".join(lines + ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows])
+
+
 def render(rec: dict) -> str:
-    lines = ["| " + " | ".join(rec["columns"]) + " |", "|" + " --- |" * len(rec["columns"])]
-    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rec["rows"]]
+    lines = [markdown_table(rec["columns"], rec["rows"])]
     prov = f"{rec['date']}, commit {rec['commit']}, {rec['device']}: `{rec['command']}`"
     lines += ["", prov + (f". {rec['note']}" if rec.get("note") else "")]
     return "\n".join(lines) + "\n"

@@ -26,6 +26,7 @@ from mango_jax import api, assets, config as config_lib, hands, sim
 from mango_jax.assets.fileio import atomic_write
 from mango_jax.dataset.candidates import sim_signature, stable_seed
 from mango_jax.dataset.grasps import joint_diversity
+from mango_jax.eval import records
 from mango_jax.hands import handmodel
 from mango_jax.optim import RealiseConfig
 
@@ -266,32 +267,52 @@ def run(cfg: EvalConfig, out: str | Path, progress: bool = True, deadline: float
     return stats
 
 
+def _load_files(out: Path, cfg: EvalConfig, hand: str, split: str) -> dict:
+    """{(object, seed): the result file's arrays} of the files judged under today's simulation test."""
+    sig, files = sim_signature(), {}
+    for obj in assets.split_objects(split)[:cfg.objects_limit or None]:
+        for seed in cfg.seeds:
+            p = result_path(out, hand, split, obj, seed)
+            if p.is_file():
+                z = np.load(p)
+                if str(z["sim_config"]) == sig:
+                    files[(obj, seed)] = z
+    return files
+
+
+def _complete(files: dict, objs: list[str], seeds, key: str) -> tuple[list[str], list[int]]:
+    """(objects, seeds) a cell averages over for the label ``key``: every object over the seeds
+    that every object has (a judge that has reached only some seeds); else, while some object
+    still lacks a seed, the objects that have all of them (a run under way)."""
+    has = lambda o, s: (o, s) in files and key in files[(o, s)]
+    full = [s for s in seeds if all(has(o, s) for o in objs)]
+    if full:
+        return objs, full
+    return [o for o in objs if all(has(o, s) for s in seeds)], list(seeds)
+
+
 def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
-    """{(hand, split, backend): mean, std, per_seed, diversity, penetration_mm, s_per_grasp, n_objects}."""
+    """{(hand, split, backend): mean, std, per_seed, diversity, penetration_mm, s_per_grasp,
+    n_objects; ``seeds`` where a judge covers only some of cfg.seeds, robust_* where robust labels
+    exist}."""
     out = Path(out)
     cfg = cfg or config_lib.config_from_dict(json.loads((out / "config.json").read_text()), EvalConfig)
-    sig = sim_signature()
     res = {}
     for hand in eval_hands(cfg):
         for split in cfg.splits:
+            files = _load_files(out, cfg, hand, split)
+            all_objs = assets.split_objects(split)[:cfg.objects_limit or None]
             for b in cfg.backends:
-                per_obj, per_obj_r, qs, pen, t_s, n_q = [], [], [], [], 0.0, 0
-                for obj in assets.split_objects(split)[:cfg.objects_limit or None]:
-                    zs = [np.load(p) for p in (result_path(out, hand, split, obj, s) for s in cfg.seeds)
-                          if p.is_file()]
-                    zs = [z for z in zs if str(z["sim_config"]) == sig and f"success_{b}" in z]
-                    if len(zs) != len(cfg.seeds):
-                        continue
-                    per_obj.append([float(z[f"success_{b}"].mean()) for z in zs])
-                    # NaN: this seed's file has no robust labels yet (robust is 6 more rollouts a grasp)
-                    per_obj_r.append([float(z[f"robust_{b}"].mean()) if f"robust_{b}" in z else np.nan
-                                      for z in zs])
-                    qs += [z["q"][z[f"success_{b}"]] for z in zs]
-                    pen += [float(1e3 * z[f"penetration_{b}"].mean()) for z in zs]
-                    t_s += sum(float(z["synth_seconds"]) for z in zs)
-                    n_q += sum(len(z["q"]) for z in zs)
-                if not per_obj:
+                objs, seeds = _complete(files, all_objs, cfg.seeds, f"success_{b}")
+                if not objs:
                     continue
+                zs = [[files[(o, s)] for s in seeds] for o in objs]
+                per_obj = [[float(z[f"success_{b}"].mean()) for z in row] for row in zs]
+                # NaN: this seed's file has no robust labels yet (robust is 6 more rollouts a grasp)
+                per_obj_r = [[float(z[f"robust_{b}"].mean()) if f"robust_{b}" in z else np.nan for z in row]
+                             for row in zs]
+                flat = [z for row in zs for z in row]
+                qs = [z["q"][z[f"success_{b}"]] for z in flat]
                 per_seed = 100 * np.mean(per_obj, axis=0)
                 q_ok = np.concatenate(qs) if qs else np.zeros((0, 1))
                 robust = {}
@@ -300,13 +321,39 @@ def table(out: str | Path, cfg: EvalConfig | None = None) -> dict:
                     r_seed = 100 * np.mean(np.asarray(per_obj_r)[:, r_ok], axis=0)
                     robust = dict(robust_mean=float(r_seed.mean()), robust_std=float(r_seed.std()),
                                   robust_per_seed=r_seed.tolist(),
-                                  robust_seeds=[s for s, k in zip(cfg.seeds, r_ok) if k])
+                                  robust_seeds=[s for s, k in zip(seeds, r_ok) if k])
+                part = {} if len(seeds) == len(cfg.seeds) else dict(seeds=list(seeds))
                 res[(hand, split, b)] = dict(
-                    **robust,
+                    **robust, **part,
                     mean=float(per_seed.mean()), std=float(per_seed.std()), per_seed=per_seed.tolist(),
                     diversity=joint_diversity(q_ok) if len(q_ok) > 1 else float("nan"),
-                    penetration_mm=float(np.mean(pen)), s_per_grasp=t_s / max(n_q, 1),
-                    n_objects=len(per_obj), n_expected=len(assets.split_objects(split)[:cfg.objects_limit or None]))
+                    penetration_mm=float(np.mean([1e3 * z[f"penetration_{b}"].mean() for z in flat])),
+                    s_per_grasp=sum(float(z["synth_seconds"]) for z in flat) / max(sum(len(z["q"]) for z in flat), 1),
+                    n_objects=len(objs), n_expected=len(all_objs))
+    return res
+
+
+def judge_agreement(out: str | Path, cfg: EvalConfig | None = None, a: str = "c", b: str = "mjx") -> dict:
+    """Judge ``b`` against judge ``a`` on the same grasps (every file both have judged):
+    {(hand, split): grasps, seeds, rate_a, rate_b (%), diff (b - a, points), agreement (% of
+    grasps with the same label)}; empty unless cfg.backends has both."""
+    out = Path(out)
+    cfg = cfg or config_lib.config_from_dict(json.loads((out / "config.json").read_text()), EvalConfig)
+    if not {a, b} <= set(cfg.backends):
+        return {}
+    res = {}
+    for hand in eval_hands(cfg):
+        for split in cfg.splits:
+            both = [(k, z) for k, z in _load_files(out, cfg, hand, split).items()
+                    if f"success_{a}" in z and f"success_{b}" in z]
+            if not both:
+                continue
+            la = np.concatenate([z[f"success_{a}"] for _, z in both]).astype(bool)
+            lb = np.concatenate([z[f"success_{b}"] for _, z in both]).astype(bool)
+            res[(hand, split)] = dict(grasps=int(la.size), seeds=sorted({s for (_, s), _ in both}),
+                                      files=len(both), rate_a=float(100 * la.mean()), rate_b=float(100 * lb.mean()),
+                                      diff=float(100 * (lb.mean() - la.mean())),
+                                      agreement=float(100 * (la == lb).mean()))
     return res
 
 
@@ -369,20 +416,43 @@ def detail_rows(res: dict, cfg: EvalConfig) -> tuple[list[str], list[list[str]]]
                     continue
                 t = r["s_per_grasp"]
                 rows.append([s, h + (" (zero-shot)" if h in unseen else ""), b, f"{r['n_objects']}/{r['n_expected']}",
-                             f"{r['mean']:.1f}", f"{r['robust_mean']:.1f}" if "robust_mean" in r else "-",
+                             f"{r['mean']:.1f}" + (seeds_note(r["seeds"]) if "seeds" in r else ""),
+                             robust_cell(r, cfg),
                              f"{r['diversity']:.3f}", f"{r['penetration_mm']:.2f}", f"{t:.4f}",
                              f"{1 / t:.3g}" if t > 0 else "-"])
     return columns, rows
 
 
-def _md(columns: list[str], rows: list[list[str]]) -> str:
-    return "\n".join(["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
-                     + ["| " + " | ".join(r) + " |" for r in rows])
+def robust_cell(r: dict, cfg: EvalConfig) -> str:
+    """A detail row's robust success, with the seeds it covers where that is not all of them."""
+    if "robust_mean" not in r:
+        return "-"
+    seeds = r["robust_seeds"]
+    return f"{r['robust_mean']:.1f}" + (seeds_note(seeds) if len(seeds) < len(cfg.seeds) else "")
 
 
-def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None) -> str:
-    """Table I as a markdown table (:func:`table_rows`), then its other figures (:func:`detail_rows`)."""
-    return _md(*table_rows(res, cfg, baseline)) + "\n\n" + _md(*detail_rows(res, cfg))
+def agreement_rows(agree: dict, cfg: EvalConfig) -> tuple[list[str], list[list[str]]]:
+    """MJX against MuJoCo C on the same grasps, per (split, hand): :func:`judge_agreement`."""
+    unseen = set(assets.split_hands("unseen"))
+    columns = ["split", "hand", "grasps (seeds)", "C (%)", "MJX (%)", "MJX - C (points)", "same label (%)"]
+    rows = []
+    for s in cfg.splits:
+        for h in eval_hands(cfg):
+            r = agree.get((h, s))
+            if r is not None:
+                rows.append([s, h + (" (zero-shot)" if h in unseen else ""),
+                             f"{r['grasps']} ({','.join(map(str, r['seeds']))})", f"{r['rate_a']:.1f}",
+                             f"{r['rate_b']:.1f}", f"{r['diff']:+.1f}", f"{r['agreement']:.1f}"])
+    return columns, rows
+
+
+def markdown(res: dict, cfg: EvalConfig, baseline: dict | None = None, agree: dict | None = None) -> str:
+    """Table I as a markdown table (:func:`table_rows`), then its other figures (:func:`detail_rows`),
+    then MJX against C on the same grasps where both judged (:func:`agreement_rows`)."""
+    parts = [records.markdown_table(*table_rows(res, cfg, baseline)), records.markdown_table(*detail_rows(res, cfg))]
+    if agree:
+        parts.append(records.markdown_table(*agreement_rows(agree, cfg)))
+    return "\n\n".join(parts)
 
 
 def plot(res: dict, cfg: EvalConfig, path: str | Path, baseline: dict | None = None) -> dict:

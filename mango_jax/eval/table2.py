@@ -34,7 +34,7 @@ import numpy as np
 
 from mango_jax import assets, config as config_lib
 from mango_jax.assets.fileio import atomic_write
-from mango_jax.eval import ablations as A
+from mango_jax.eval import ablations as A, figures
 from mango_jax.eval import table1
 from mango_jax.train import field as field_train
 
@@ -421,10 +421,4 @@ def plot_curves(t: dict, path: str | Path) -> Path:
         if ax.lines:
             ax.legend(fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return figures.save_figure(fig, path)

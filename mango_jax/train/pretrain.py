@@ -65,9 +65,11 @@ class PretrainConfig:
     tau: float = 0.1                 # contrastive temperature (paper)
     alpha: float = 0.1               # contact-weight floor (paper)
     # L_pre = L_morph + kin_weight * L_kin. The paper's sum (1) leaves L_kin's encoder gradient
-    # 200-1500x below L_morph's at a trained state (L_kin is in m^2): 1e3 brings the two
-    # within an order of magnitude (pretrain evaluate reports the ratio).
-    kin_weight: float = 1000.0
+    # 100-800x below L_morph's at a trained state (L_kin is in m^2). At 10 L_kin carries 1/11 to
+    # 1/48 of it and matching stays within 0.01 top-1 of no L_kin at equal steps; 100 and 1e3
+    # cost matching and recon alike (RESULTS.md, "the weight of L_kin"; pretrain evaluate
+    # reports the ratio).
+    kin_weight: float = 10.0
     no_kin: bool = False             # ablation: encoder trained without L_kin
     batch_size: int = 32             # pairs per step (all of one hand)
     pair_max_angle: float = 0.0      # 0: q1, q2 independent (paper). > 0 (radians): q2's wrist
