@@ -57,6 +57,7 @@ def plot_table1(res: dict, splits, hands, unseen, path: str | Path, baseline: di
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from mango_jax.eval.table1 import seeds_note
 
     backends = sorted({b for (_, _, b) in res})
     series = backends + (["baseline"] if baseline else [])
@@ -75,8 +76,7 @@ def plot_table1(res: dict, splits, hands, unseen, path: str | Path, baseline: di
                 if r is None:
                     continue
                 # a judge that covers only some seeds says which (its bars are not the title's seeds)
-                part = f" (seed{'s' if len(r['seeds']) > 1 else ''} {','.join(map(str, r['seeds']))})" \
-                    if "seeds" in r else ""
+                part = seeds_note(r["seeds"]) if "seeds" in r else ""
                 label = "optimisation baseline" if name == "baseline" else f"mango-jax, {name}{part}"
                 ax.bar(off[i], r["mean"], width, yerr=r["std"], capsize=2, color=colours.get(name, "tab:green"),
                        alpha=0.45 if name != "baseline" else 0.8, label=None if name in labelled else label)
