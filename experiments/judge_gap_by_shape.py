@@ -1,0 +1,57 @@
+"""Where MJX and MuJoCo C disagree on Table I's grasps, by object shape: per object the MJX - C
+success gap (points, on the same grasps), its correlation with the mesh's sphericity
+(pi^(1/3) (6V)^(2/3) / A: 1 for a sphere), and the mean gap on near-spherical objects
+(sphericity > --round) against the rest, per hand. Reads the files both judges labelled.
+
+    python -m experiments.judge_gap_by_shape --results experiments/results/table1_v3r4 --seed 0
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from mango_jax import assets, objects
+from mango_jax.eval import table1
+
+
+def sphericity(mesh) -> float:
+    return float(np.pi ** (1 / 3) * (6 * abs(mesh.volume)) ** (2 / 3) / mesh.area)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", required=True, help="a Table I folder (eval run --out)")
+    ap.add_argument("--splits", default="cmap.test,ycb_novel.test")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--round", type=float, default=0.9, help="sphericity above which an object counts as round")
+    a = ap.parse_args(argv)
+    shape = {}
+    per_hand: dict = {}
+    for split in a.splits.split(","):
+        for obj in assets.split_objects(split):
+            for hand in ("shadowhand", "allegro", "barrett", "sharpawave"):
+                p = table1.result_path(Path(a.results), hand, split, obj, a.seed)
+                if not p.is_file():
+                    continue
+                z = np.load(p)
+                if "success_mjx" not in z or "success_c" not in z:
+                    continue
+                if obj not in shape:
+                    shape[obj] = sphericity(objects.load_object(obj).mesh)
+                gap = 100 * (z["success_mjx"].astype(bool).mean() - z["success_c"].astype(bool).mean())
+                per_hand.setdefault(hand, []).append((shape[obj], float(gap)))
+    if not per_hand:
+        raise SystemExit(f"{a.results}: no file of seed {a.seed} has both judges' labels")
+    for hand, rows in per_hand.items():
+        s, g = np.asarray(rows).T
+        hi = s > a.round
+        print(json.dumps({"hand": hand, "objects": len(s), "corr_sphericity_gap": round(float(np.corrcoef(s, g)[0, 1]), 2),
+                          "round_objects": int(hi.sum()), "gap_round": round(float(g[hi].mean()), 1) if hi.any() else None,
+                          "gap_other": round(float(g[~hi].mean()), 1) if (~hi).any() else None}))
+
+
+if __name__ == "__main__":
+    main()
