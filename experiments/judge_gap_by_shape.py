@@ -1,6 +1,7 @@
 """Where MJX and MuJoCo C disagree on Table I's grasps, by object shape: per object the MJX - C
-success gap (points, on the same grasps), its correlation with the mesh's sphericity
-(pi^(1/3) (6V)^(2/3) / A: 1 for a sphere), and the mean gap on near-spherical objects
+success gap (points, on the same grasps), its correlation with the sphericity of the mesh's
+convex hull (pi^(1/3) (6V)^(2/3) / A: 1 for a sphere; the hull, because several benchmark meshes
+are open and their own volume is meaningless), and the mean gap on near-spherical objects
 (sphericity > --round) against the rest, per hand. Reads the files both judges labelled.
 
     python -m experiments.judge_gap_by_shape --results experiments/results/table1_v3r4 --seed 0
@@ -18,7 +19,9 @@ from mango_jax.eval import table1
 
 
 def sphericity(mesh) -> float:
-    return float(np.pi ** (1 / 3) * (6 * abs(mesh.volume)) ** (2 / 3) / mesh.area)
+    """Of the convex hull (closed for any input mesh): 1 for a sphere, less for anything else."""
+    h = mesh.convex_hull
+    return float(np.pi ** (1 / 3) * (6 * abs(h.volume)) ** (2 / 3) / h.area)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -45,13 +48,13 @@ def main(argv: list[str] | None = None) -> None:
                 per_hand.setdefault(hand, []).append((shape[obj], float(gap)))
     if not per_hand:
         raise SystemExit(f"{a.results}: no file of seed {a.seed} has both judges' labels")
+    print(json.dumps({"round_objects": sorted(o for o, v in shape.items() if v > a.round)}))
     for hand, rows in per_hand.items():
         s, g = np.asarray(rows).T
         hi = s > a.round
         print(json.dumps({"hand": hand, "objects": len(s), "corr_sphericity_gap": round(float(np.corrcoef(s, g)[0, 1]), 2),
                           "round_objects": int(hi.sum()), "gap_round": round(float(g[hi].mean()), 1) if hi.any() else None,
                           "gap_other": round(float(g[~hi].mean()), 1) if (~hi).any() else None}))
-
 
 if __name__ == "__main__":
     main()
