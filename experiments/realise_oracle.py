@@ -81,7 +81,7 @@ def git_commit() -> str:
 
 def run_hand(name: str, objects: list[str], prims_all, n: int, cfg: RealiseConfig, batch: int,
              seed: int, do_sim: bool, init_pick: int = 1, restarts: int = 1,
-             q0_mode: str = "uniform") -> dict:
+             q0_mode: str = "uniform", select_at: tuple[int, ...] = ()) -> dict:
     hm = handmodel.hand_model(name)
     hg = fd.load_hand_grasps(hm, objects, fd.FieldDataConfig())
     rows = pick_rows(hg, n)
@@ -91,6 +91,7 @@ def run_hand(name: str, objects: list[str], prims_all, n: int, cfg: RealiseConfi
     init_near = jax.jit(jax.vmap(lambda k, pr, qs: handmodel.initial_q(k, hm, pr, near=qs)))
     base = jax.random.key(seed)
     q_out, q0_out, infos = [], [], []
+    all_q, all_trace = [], []      # --select-at: every restart's q [K, B, Q] and loss_trace [K, B, T]
     t_compile, t_run = 0.0, 0.0
     for c0 in range(0, len(rows), batch):
         r = rows[c0:c0 + batch]
@@ -125,6 +126,9 @@ def run_hand(name: str, objects: list[str], prims_all, n: int, cfg: RealiseConfi
             pick = jnp.argmin(stack(infos_k)["loss"], axis=0)
             q, info = best_of(stack(qs), stack(infos_k))
             q0 = stack(q0s)[pick, jnp.arange(batch)]
+            if select_at:
+                all_q.append(np.asarray(stack(qs))[:, :len(r)])
+                all_trace.append(np.asarray(stack(infos_k)["loss_trace"])[:, :len(r)])
         k = len(r)
         q_out.append(np.asarray(q)[:k])
         q0_out.append(np.asarray(q0)[:k])
@@ -175,6 +179,9 @@ def run_hand(name: str, objects: list[str], prims_all, n: int, cfg: RealiseConfi
                           success_rate_err_below_20mm=(float(s[err < 20].mean()) if np.any(err < 20) else None),
                           seconds=round(t_sim, 1), backend="c")
         per["success"] = s.astype(int).tolist()
+        if select_at and restarts > 1:
+            out["select_at"] = select_by_early_energy(name, objects, hg.obj[rows], np.concatenate(all_q, 1),
+                                                      np.concatenate(all_trace, 1), select_at)
     out["per_grasp"] = per
     return out
 
@@ -200,6 +207,28 @@ def ablations_eval_base():
     return AblationConfig().eval
 
 
+def select_by_early_energy(name: str, objects: list[str], obj: np.ndarray, qs: np.ndarray,
+                           traces: np.ndarray, steps: tuple[int, ...]) -> dict:
+    """Which restart the energy picks if it is read before step s instead of at the end: every
+    restart's final q [K, n, Q] judged (C), then, per s, the success of the restart of lowest
+    energy before step s (traces [K, n, T]; s = T: the final energy, as ``best_of`` picks), and
+    the share where any restart succeeds (the ceiling of any pick)."""
+    k, n = qs.shape[:2]
+    succ = np.zeros((k, n), bool)
+    for o in np.unique(obj):
+        sel = obj == o
+        scene = sim.make_scene(name, objects[o])
+        res = sim.evaluate(scene, None, qs[:, sel].reshape(-1, qs.shape[-1]), backend="c")
+        succ[:, sel] = res.success.reshape(k, -1)
+    t_last = traces.shape[-1]
+    out = {"restarts": int(k), "any_restart": float(succ.any(0).mean()),
+           "each_restart": succ.mean(1).round(4).tolist()}
+    for s in steps:
+        e = traces[..., min(s, t_last - 1)]
+        out[f"pick_before_step_{s}"] = float(succ[np.argmin(e, 0), np.arange(n)].mean())
+    return out
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--hands", default=",".join(SEEN))
@@ -214,6 +243,9 @@ def main(argv=None):
     p.add_argument("--restarts", type=int, default=1,
                    help="realise each grasp from this many initial_q draws and keep the lowest "
                         "final energy (optim.realise.best_of; no simulation, no answer used)")
+    p.add_argument("--select-at", default="",
+                   help="with --restarts: also judge every restart and report the success of the pick "
+                        "by the energy before these steps (comma-separated), e.g. 25,50,100")
     p.add_argument("--init-pick", type=int, default=1,
                    help="diagnostic: q0 = the nearest to the true grasp of this many initial_q draws "
                         "(uses the answer; 1 = plain initial_q)")
@@ -239,7 +271,8 @@ def main(argv=None):
     hands_out = []
     for name in args.hands.split(","):
         r = run_hand(name, objects, prims_all, args.n, cfg, args.batch, args.seed, not args.no_sim,
-                     args.init_pick, args.restarts, args.q0)
+                     args.init_pick, args.restarts, args.q0,
+                     tuple(int(x) for x in args.select_at.split(",") if x))
         short = {k: v for k, v in r.items() if k != "per_grasp"}
         print(json.dumps(short), flush=True)
         hands_out.append(r)
