@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> None:
     per_hand: dict = {}
     for split in a.splits.split(","):
         for obj in assets.split_objects(split):
-            for hand in ("shadowhand", "allegro", "barrett", "sharpawave"):
+            for hand in assets.split_hands("seen") + assets.split_hands("unseen"):
                 p = table1.result_path(Path(a.results), hand, split, obj, a.seed)
                 if not p.is_file():
                     continue
@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> None:
         print(json.dumps({"hand": hand, "objects": len(s), "corr_sphericity_gap": round(float(np.corrcoef(s, g)[0, 1]), 2),
                           "round_objects": int(hi.sum()), "gap_round": round(float(g[hi].mean()), 1) if hi.any() else None,
                           "gap_other": round(float(g[~hi].mean()), 1) if (~hi).any() else None}))
+
 
 if __name__ == "__main__":
     main()

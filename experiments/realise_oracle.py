@@ -211,7 +211,8 @@ def select_by_early_energy(name: str, objects: list[str], obj: np.ndarray, qs: n
                            traces: np.ndarray, steps: tuple[int, ...]) -> dict:
     """Which restart the energy picks if it is read before step s instead of at the end: every
     restart's final q [K, n, Q] judged (C), then, per s, the success of the restart of lowest
-    energy before step s (traces [K, n, T]; s = T: the final energy, as ``best_of`` picks), and
+    energy before step s (traces [K, n, T]; s >= T reads the last one, before the final step;
+    ``best_of`` reads the energy after it), and
     the share where any restart succeeds (the ceiling of any pick)."""
     k, n = qs.shape[:2]
     succ = np.zeros((k, n), bool)
