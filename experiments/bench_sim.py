@@ -75,6 +75,7 @@ def main():
                        success_rate=round(float(r.success.mean()), 3), cpu=os.cpu_count())
             rows.append(row)
             print(json.dumps(row), flush=True)
+            _save(a, cfg, T, rows, t_start)
         if a.no_mjx:
             continue
         for b in (int(x) for x in a.batches.split(",")):
@@ -96,18 +97,26 @@ def main():
                        hulls=scene.n_hulls)
             rows.append(row)
             print(json.dumps(row), flush=True)
+            _save(a, cfg, T, rows, t_start)
             if a.mixed > 1:
                 rows.append(_mixed(a, hand, cfg, b, qb, T, device))
+                _save(a, cfg, T, rows, t_start)
+    print(json.dumps(_save(a, cfg, T, rows, t_start), indent=1))
+
+
+def _save(a, cfg, T: int, rows: list, t_start: float) -> dict:
+    """The table so far, written atomically to a.out (after every row, so a call that a time
+    limit ends keeps what it measured)."""
     table = dict(config=dict(timestep=cfg.timestep, steps_per_grasp=T, iterations=cfg.iterations,
                              ls_iterations=cfg.ls_iterations, solver=cfg.solver,
                              integrator=cfg.integrator, max_contact_points=cfg.max_contact_points,
                              max_geom_pairs=cfg.max_geom_pairs, object=a.object),
                  rows=rows, total_s=round(time.perf_counter() - t_start, 1))
-    print(json.dumps(table, indent=1))
     if a.out:
         tmp = Path(a.out).with_suffix(".tmp")
         tmp.write_text(json.dumps(table, indent=1))
         os.replace(tmp, a.out)
+    return table
 
 
 def _mixed(a, hand: str, cfg, b: int, qb: np.ndarray, T: int, device: str) -> dict:
