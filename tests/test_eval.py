@@ -248,13 +248,21 @@ def test_c_judges_every_file_before_the_mjx_batches(tmp_path, monkeypatch):
         return table1._judge_arrays(result(len(q), b), b, 0.0)
 
     monkeypatch.setattr(table1, "_judge", judge)
-    monkeypatch.setattr(table1.sim, "make_scene", lambda h, o: (h, o))
-    monkeypatch.setattr(table1.sim, "evaluate_many",
-                        lambda scenes, qs, backend: calls.append(backend) or [result(len(q), backend) for q in qs])
+    monkeypatch.setattr(table1.sim, "make_scene", lambda h, o, c=sim.SimConfig(): (h, o, c))
+    chunks = []
+
+    def evaluate_many(scenes, qs, backend):
+        calls.append(backend)
+        chunks.extend(sc[2].chunk for sc in scenes)
+        return [result(len(q), backend) for q in qs]
+
+    monkeypatch.setattr(table1.sim, "evaluate_many", evaluate_many)
     monkeypatch.setattr(table1.time, "monotonic", lambda: clock[0])
     fresh()
     assert table1.add_judges(cfg, tmp_path, jobs, progress=False) == 2
     assert calls == ["c", "c", "mjx"]                  # one MJX batch for both files, after C
+    assert chunks == [cfg.mjx_batch] * 2               # ... in one compiled call, not SimConfig.chunk's
+    assert sim.SimConfig().chunk < cfg.mjx_batch
     for j in jobs:
         z = np.load(table1.result_path(tmp_path, *j))
         assert {"success_c", "success_mjx"} <= set(z.files) and z["success_c"].tolist() == [True, False, True]

@@ -48,7 +48,10 @@ class EvalConfig:
     nthread: int = 0                     # MuJoCo C threads (0 = all cores)
     release: str = ""                    # field-model release ("" = the package's)
     robust: bool = False                 # also robust success (nominal and every sim.ROBUST_VARIANTS)
-    mjx_batch: int = 4096                # grasps per MJX judging batch (several objects of a hand)
+    # Grasps per MJX judging batch (several objects of a hand), run as one compiled call: on an
+    # H100 a call of 4,096 on an 8-hull object made 52-76 grasps/s where calls of 1,024 made 9-13
+    # (RESULTS, "Protocol v2 on an 8-hull object"); about 1.2 GB of models and data for shadowhand.
+    mjx_batch: int = 4096
     realise: RealiseConfig = RealiseConfig()
 
 
@@ -180,7 +183,8 @@ def add_judges(cfg: EvalConfig, out: Path, jobs: list, progress: bool = True,
         if deadline is not None and time.monotonic() > deadline:
             break
         t = time.perf_counter()
-        scenes = [sim.make_scene(h, o) for h, _, o, _, _, _ in group]
+        one_call = dataclasses.replace(sim.SimConfig(), chunk=cfg.mjx_batch)
+        scenes = [sim.make_scene(h, o, one_call) for h, _, o, _, _, _ in group]
         rs = sim.evaluate_many(scenes, [g[-1]["q"] for g in group], backend="mjx")
         per_grasp = (time.perf_counter() - t) / sum(len(g[-1]["q"]) for g in group)
         for (h, sp, o, seed, missing, arrays), r in zip(group, rs):

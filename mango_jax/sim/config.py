@@ -68,11 +68,8 @@ class SimConfig:
     max_geom_pairs: int = -1           # MJX broad-phase budget of geom pairs; -1: all
     n_surface_points: int = 512        # object samples that decide closing directions
     diverge_speed: float = 1e3         # any |qvel| above this (m/s, rad/s) = diverged
-    # Grasps per compiled MJX call (capped on the CPU where jaxlib would split LAPACK:
-    # mjx_batch.chunk_size). On an H100 one call of 4,096 on an 8-hull object ran at 52-76
-    # grasps/s where Table I's calls of 1,024 made 9-13, compilation included (RESULTS, "Protocol
-    # v2 on an 8-hull object"); the memory is a few GB (model 0.2 MB, data 0.1 MB per grasp).
-    chunk: int = 4096
+    chunk: int = 1024                  # grasps per compiled MJX call (memory bound; capped on the
+                                       # CPU where jaxlib would split LAPACK: mjx_batch.chunk_size)
     c_chunk: int = 64                  # grasps per mujoco.rollout call
 
     @property
