@@ -6,8 +6,9 @@ face axis ((F1 + F2) x (V1 + V2) dot products) and every edge pair (E1 x E2), al
 early out; a 32-vertex hull has about 60 faces and 90 edges. This script re-decomposes one object
 with tighter vertex bounds and measures, per hand and bound:
 
-* the time of MJX's collision pass and of one full step (``mjx.step``), jitted and vmapped over B
-  grasp poses, on this machine (FLOP ratios carry to a GPU; absolute times do not);
+* the time of MJX's kinematics, of kinematics plus the collision pass, and of one full step
+  (``mjx.step``), each ``steps`` times in a loop, jitted and vmapped over B grasp poses, on this
+  machine (FLOP ratios carry to a GPU; absolute times do not);
 * the C judge's labels on the same grasps, against the nominal 32-vertex bound (what the change
   would do to the benchmark's numbers);
 * the hulls' volume against the nominal ones.
@@ -59,10 +60,19 @@ def measure(hand: str, obj: str, vertices: int, q: np.ndarray, batch: int, steps
     dt = mx.qpos0.dtype
     qpen, ctrl = jnp.asarray(qpen[:batch], dt), jnp.asarray(ctrl[:batch], dt)
 
-    @jax.jit
-    def collide(qp):
-        return jax.vmap(lambda x: mjx.collision(mx, mjx.kinematics(mx, d0.replace(qpos=x)))
-                        ._impl.contact.dist)(qp)
+    def looped(f):
+        """f(d) -> scalar, run ``steps`` times per grasp at slightly moved poses (so nothing is
+        hoisted out of the loop, and the time compares with ``steps`` calls of mjx.step)."""
+        @jax.jit
+        def g(qp):
+            def one(x):
+                return jax.lax.fori_loop(0, steps, lambda i, acc: acc + f(
+                    d0.replace(qpos=x + i.astype(dt) * 1e-7)), jnp.zeros((), dt))
+            return jax.vmap(one)(qp)
+        return g
+
+    kinematics = looped(lambda d: mjx.kinematics(mx, d).xpos.sum())
+    collide = looped(lambda d: mjx.collision(mx, mjx.kinematics(mx, d))._impl.contact.dist.sum())
 
     @jax.jit
     def run(qp, u):
@@ -71,6 +81,7 @@ def measure(hand: str, obj: str, vertices: int, q: np.ndarray, batch: int, steps
             return jax.lax.fori_loop(0, steps, lambda i, d: mjx.step(mx, d), d).qpos
         return jax.vmap(one)(qp, u)
 
+    k_first, t_kin = _timed(kinematics, qpen)
     c_first, t_col = _timed(collide, qpen)
     s_first, t_run = _timed(run, qpen, ctrl)
     labels = sim.evaluate(scene, None, q, backend="c", nthread=os.cpu_count()).success
@@ -79,8 +90,10 @@ def measure(hand: str, obj: str, vertices: int, q: np.ndarray, batch: int, steps
                 hulls=scene.n_hulls,
                 max_hull_vertices=int(max(len(h.vertices) for h in hulls)),
                 hull_volume_cm3=round(float(sum(h.volume for h in hulls)) * 1e6, 2),
-                collision_ms=round(t_col * 1e3, 2), step_ms=round(t_run / steps * 1e3, 2),
-                compile_s=round(c_first - t_col + s_first - t_run, 1),
+                kinematics_ms=round(t_kin / steps * 1e3, 2),
+                kinematics_collision_ms=round(t_col / steps * 1e3, 2),
+                step_ms=round(t_run / steps * 1e3, 2),
+                compile_s=round(k_first - t_kin + c_first - t_col + s_first - t_run, 1),
                 labels=labels.astype(int).tolist())
 
 
