@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from judge_gap_by_shape import sphericity  # noqa: E402
-from sim_contact_pairs import _pairs  # noqa: E402
+from sim_contact_pairs import _pairs, c_pairs  # noqa: E402
 
 from mango_jax import assets, objects, sim  # noqa: E402
 from mango_jax.assets.fileio import atomic_write  # noqa: E402
@@ -53,11 +53,7 @@ def hand_rows(results: Path, hand: str, objs: list[str], seed: int, per_obj: int
         q = check_inputs(sc, z["q"][:per_obj].astype(np.float64))
         qpen = grasp_states(sc, q, closing_directions_np(sc, q))[2]
         for k in range(len(q)):
-            mujoco.mj_resetData(m, d)
-            d.qpos[:] = qpen[k]
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_collision(m, d)
-            cp = _pairs(d.contact.geom[:d.ncon], d.contact.dist[:d.ncon])
+            cp = c_pairs(m, d, qpen[k])
             dist, geom = (np.asarray(x) for x in mjx_collide(sc.mjx_model, qpen[k]))
             mp = _pairs(geom, dist)
             rows.append(dict(object=obj, round=is_round, success_c=int(z["success_c"][k]),

@@ -39,6 +39,15 @@ def _pairs(geom: np.ndarray, dist: np.ndarray) -> collections.Counter:
     return collections.Counter(tuple(sorted(map(int, geom[j]))) for j in np.flatnonzero(dist <= 0))
 
 
+def c_pairs(m, d, qpos) -> collections.Counter:
+    """C's touching contacts per geom pair with the model ``m`` posed at ``qpos`` (no step)."""
+    mujoco.mj_resetData(m, d)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_collision(m, d)
+    return _pairs(d.contact.geom[:d.ncon], d.contact.dist[:d.ncon])
+
+
 def hand_contacts(pk: dict, hand: str, labels: Path | None, n_obj: int, per_obj: int,
                   hand_collision: str = "primitives") -> dict:
     import jax
@@ -70,11 +79,7 @@ def hand_contacts(pk: dict, hand: str, labels: Path | None, n_obj: int, per_obj:
         q = check_inputs(sc, q_all[g])
         qpen = grasp_states(sc, q, closing_directions_np(sc, q))[2]
         for k, i in enumerate(g):
-            mujoco.mj_resetData(m, d)
-            d.qpos[:] = qpen[k]
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_collision(m, d)
-            cp = _pairs(d.contact.geom[:d.ncon], d.contact.dist[:d.ncon])
+            cp = c_pairs(m, d, qpen[k])
             dist, geom = (np.asarray(x) for x in mjx_collide(sc.mjx_model, qpen[k]))
             mp = _pairs(geom, dist)
             for p in set(cp) | set(mp):
