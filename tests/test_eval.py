@@ -266,6 +266,7 @@ def test_c_judges_every_file_before_the_mjx_batches(tmp_path, monkeypatch):
     for j in jobs:
         z = np.load(table1.result_path(tmp_path, *j))
         assert {"success_c", "success_mjx"} <= set(z.files) and z["success_c"].tolist() == [True, False, True]
+        assert z["displacement_mjx"].shape == z["success_mjx"].shape and z["displacement_mjx"].dtype == np.float32
     fresh()
     calls.clear()
     table1.add_judges(cfg, tmp_path, jobs, progress=False, deadline=clock[0] + 1.5)   # passes during C

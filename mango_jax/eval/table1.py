@@ -4,7 +4,9 @@ Per (hand, split, object, seed): ``n_per_object`` grasps by :func:`mango_jax.api
 compilation per hand), judged by every backend in ``backends`` (MuJoCo C on CPU threads; MJX where a
 GPU is), written atomically to ``<out>/<hand>/<split>/<object>_s<seed>.npz``; existing files are
 skipped, so a killed run resumes; a judge (backend) or the robust labels asked for later are added to
-the finished files (same grasps). :func:`table` reads them back: success mean +- std over seeds (the
+the finished files (same grasps). Per judge b a file holds ``success_b``, ``penetration_b`` (m, at the
+grasp pose), ``displacement_b`` (m, the object's creep over the pushes; files older than 2026-12-25
+lack it) and ``sim_seconds_b``. :func:`table` reads them back: success mean +- std over seeds (the
 mean over objects per seed), diversity (std of each joint over successes, averaged over joints, rad),
 penetration at the predicted pose (mm), synthesis time per grasp and grasps/s.
 
@@ -123,8 +125,10 @@ def _judge(cfg: EvalConfig, scene, q: np.ndarray, b: str) -> dict:
 
 
 def _judge_arrays(r, b: str, seconds: float) -> dict:
+    # The displacement [B] (m, inf where the rollout diverged) lets a reader re-threshold a judge's
+    # labels without re-simulating (MJX and C differ mostly in how far the object creeps).
     return {f"success_{b}": r.success, f"penetration_{b}": r.penetration.astype(np.float32),
-            f"sim_seconds_{b}": np.float64(seconds)}
+            f"displacement_{b}": r.displacement.astype(np.float32), f"sim_seconds_{b}": np.float64(seconds)}
 
 
 def _write(path: Path, arrays: dict) -> None:

@@ -1,0 +1,172 @@
+"""Where in the rollout MuJoCo C lets go of the Table I grasps that MJX holds (issue 18 item 5:
+MJX holds more often than C; find why, or bound it).
+
+The simulation test keeps the object's centre of mass at the end of the closing phase and of each
+of the six pushes (``com [B, 7, 3]`` on both paths). For each hand, on the round objects of the
+test splits and as many others (``judge_gap_by_shape.py``'s rule), every grasp of one seed's
+files is replayed on the C path (cheap on a CPU); the phase in which the object first leaves
+``success_dist`` of its post-closing position and its final displacement say *how* C fails a
+grasp that MJX holds: marginally (a few mm past the threshold, a systematic offset between the two
+colliders) or by losing the object (a different outcome). An MJX replay of a sample of those
+grasps (``--mjx-per-hand``, slow on a CPU) gives MJX's own displacements for the same grasps.
+
+    python -m experiments.judge_gap_phases --results experiments/results/table1_v3r4 --seed 0 \\
+        --out experiments/results/judge_gap_phases.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from judge_gap_by_shape import sphericity  # noqa: E402
+
+from mango_jax import assets, objects, sim  # noqa: E402
+from mango_jax.assets.fileio import atomic_write  # noqa: E402
+from mango_jax.sim import c_batch  # noqa: E402
+from mango_jax.sim.judge import _result  # noqa: E402
+from mango_jax.sim.controller import check_inputs, closing_directions_np, grasp_states  # noqa: E402
+
+PHASES = ["+x", "+y", "+z", "-x", "-y", "-z"]
+# C's final displacement (mm) of a grasp it fails: how far past the 20 mm threshold.
+BINS_MM = [0, 20, 30, 50, 100, np.inf]
+
+
+def phase_displacements(com: np.ndarray) -> np.ndarray:
+    """com [B, 7, 3] (after closing, then after each push) -> displacement from the post-closing
+    position after each push [B, 6] (m); non-finite rollouts read as inf."""
+    d = np.linalg.norm(com[:, 1:] - com[:, :1], axis=-1)
+    return np.where(np.isfinite(d), d, np.inf)
+
+
+def first_exit(disp: np.ndarray, threshold: float) -> np.ndarray:
+    """disp [B, 6] -> index of the first push after which the object is past threshold, -1 if none."""
+    out = disp > threshold
+    return np.where(out.any(1), out.argmax(1), -1)
+
+
+def replay(scenes, qs, backend: str) -> list[dict]:
+    """The simulation test on one q [B_k, Q] per scene, with its per-phase record: per scene
+    success [B_k], disp [B_k, 6] (m), ncon [B_k], final [B_k]. Same states and success rule as
+    ``sim.evaluate_many`` (on MJX the scenes share one compiled, stacked rollout)."""
+    qs = [check_inputs(sc, q) for sc, q in zip(scenes, qs)]
+    dirs = [closing_directions_np(sc, q) for sc, q in zip(scenes, qs)]
+    states = [grasp_states(sc, q, d) for sc, q, d in zip(scenes, qs, dirs)]
+    if backend == "c":
+        raws = [c_batch.run(sc, *st) for sc, st in zip(scenes, states)]
+    else:
+        from mango_jax.sim import mjx_batch
+        raws = mjx_batch.run_many(scenes, *zip(*states))
+    out = []
+    for raw, d, sc in zip(raws, dirs, scenes):
+        res = _result(raw, d, sc.cfg, backend)
+        out.append(dict(success=res.success, disp=phase_displacements(np.asarray(raw["com"])),
+                        ncon=res.contact_count, final=res.displacement))
+    return out
+
+
+def describe(disp: np.ndarray, final: np.ndarray, ncon: np.ndarray, threshold: float) -> dict:
+    """How a set of failed grasps failed: final displacement bins, the push that first moved the
+    object past the threshold, and how many ended without contact."""
+    mm = 1e3 * np.asarray(final, float)
+    hist = np.histogram(np.minimum(mm, 1e9), bins=BINS_MM)[0]
+    ex = first_exit(disp, threshold)
+    return dict(n=int(len(final)),
+                final_mm_bins={f"{lo:g}-{hi:g}": int(c) for lo, hi, c in zip(BINS_MM[:-1], BINS_MM[1:], hist)},
+                median_final_mm=round(float(np.median(mm)), 1) if len(mm) else None,
+                first_exit={p: int((ex == i).sum()) for i, p in enumerate(PHASES)} | {"none": int((ex < 0).sum())},
+                no_contact_at_end=int((ncon == 0).sum()))
+
+
+def hand_study(results: Path, hand: str, objs: list[tuple[str, bool]], seed: int, mjx_n: int,
+               rng: np.random.Generator) -> dict:
+    """C replay of every grasp of the hand's files on objs; MJX replay of mjx_n MJX-only grasps."""
+    rows, picks = [], []
+    for obj, is_round in objs:
+        f = next(iter(results.glob(f"{hand}/*/{obj}_s{seed}.npz")), None)
+        if f is None:
+            continue
+        z = np.load(f)
+        if "success_mjx" not in z.files:
+            continue
+        sc = sim.make_scene(hand, obj)
+        t0 = time.time()
+        r = replay([sc], [z["q"].astype(np.float64)], "c")[0]
+        stored_c, stored_m = z["success_c"].astype(bool), z["success_mjx"].astype(bool)
+        rows.append(dict(object=obj, round=is_round, reproduced=int((r["success"] == stored_c).sum()),
+                         n=len(stored_c), c=r, stored_c=stored_c, stored_m=stored_m))
+        only = np.flatnonzero(stored_m & ~stored_c)
+        picks += [(len(rows) - 1, sc, k) for k in only]
+        print(f"{hand} {obj}: {len(stored_c)} grasps, C {time.time() - t0:.1f} s, "
+              f"labels reproduced {rows[-1]['reproduced']}/{len(stored_c)}, MJX only {len(only)}", flush=True)
+    out = dict(reproduced=sum(r["reproduced"] for r in rows), grasps=sum(r["n"] for r in rows))
+    thr = sim.SimConfig().success_dist
+    for rnd in (True, False):
+        sel = [r for r in rows if r["round"] == rnd]
+        if not sel:
+            continue
+        cat = {k: np.concatenate([r["c"][k] for r in sel]) for k in ("disp", "final", "ncon", "success")}
+        sc_, sm = np.concatenate([r["stored_c"] for r in sel]), np.concatenate([r["stored_m"] for r in sel])
+        only = sm & ~sc_
+        key = "round" if rnd else "other"
+        out[key] = dict(
+            grasps=int(len(sc_)), c_rate=round(100 * float(sc_.mean()), 1), mjx_rate=round(100 * float(sm.mean()), 1),
+            # C's rate if its threshold were looser: how much of the gap is displacement just past 20 mm
+            c_rate_at_mm={str(t): round(100 * float(((cat["final"] < t / 1e3) & (cat["ncon"] > 0)).mean()), 1)
+                          for t in (20, 30, 50, 100)},
+            mjx_only=describe(cat["disp"][only], cat["final"][only], cat["ncon"][only], thr),
+            c_failures=describe(cat["disp"][~sc_], cat["final"][~sc_], cat["ncon"][~sc_], thr))
+    if mjx_n and picks:
+        sub = [picks[i] for i in np.sort(rng.choice(len(picks), min(mjx_n, len(picks)), replace=False))]
+        by_obj: dict[int, list[int]] = {}
+        for ri, _, k in sub:
+            by_obj.setdefault(ri, []).append(k)
+        scenes = [next(s for i, s, _ in sub if i == ri) for ri in by_obj]
+        qs = [np.load(next(iter(results.glob(f"{hand}/*/{rows[ri]['object']}_s{seed}.npz"))))["q"][ks]
+              .astype(np.float64) for ri, ks in by_obj.items()]
+        t0 = time.time()
+        rs = replay(scenes, qs, "mjx")
+        disp, final, succ = ([r[k] for r in rs] for k in ("disp", "final", "success"))
+        cfin = [rows[ri]["c"]["final"][ks] for ri, ks in by_obj.items()]
+        disp, final, succ, cfin = map(np.concatenate, (disp, final, succ, cfin))
+        out["mjx_replay"] = dict(n=int(len(succ)), reproduced=int(succ.sum()), seconds=round(time.time() - t0, 1),
+                                 mjx_final_mm=[round(1e3 * float(x), 1) for x in final],
+                                 c_final_mm=[round(1e3 * float(x), 1) if np.isfinite(x) else None for x in cfin],
+                                 mjx_max_push_mm=[round(1e3 * float(x), 1) for x in disp.max(1)])
+        print(json.dumps({"hand": hand, "mjx_replay": {k: out["mjx_replay"][k] for k in ("n", "reproduced", "seconds")}}),
+              flush=True)
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--results", type=Path, required=True, help="a Table I folder (eval run --out)")
+    ap.add_argument("--splits", default="cmap.test,ycb_novel.test")
+    ap.add_argument("--hands", default=None, help="comma-separated (default: the split file's seen and unseen hands)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--round", type=float, default=0.9, help="sphericity above which an object counts as round")
+    ap.add_argument("--mjx-per-hand", type=int, default=0, help="MJX-only grasps replayed on MJX per hand")
+    ap.add_argument("--out", type=Path, default=None)
+    a = ap.parse_args(argv)
+    names = [o for s in a.splits.split(",") for o in assets.split_objects(s)]
+    sph = {o: sphericity(objects.load_object(o).mesh) for o in names}
+    rnd = [o for o in names if sph[o] > a.round]
+    other = [o for o in names if sph[o] <= a.round][:len(rnd)]     # as many others, in split order
+    objs = [(o, True) for o in rnd] + [(o, False) for o in other]
+    hands = a.hands.split(",") if a.hands else list(assets.split_hands("seen")) + list(assets.split_hands("unseen"))
+    res = {}
+    for h in hands:
+        res[h] = hand_study(a.results, h, objs, a.seed, a.mjx_per_hand, np.random.default_rng(a.seed))
+        print(json.dumps({"hand": h, **{k: v for k, v in res[h].items() if k != "mjx_replay"}}), flush=True)
+        if a.out:      # after every hand, so a cut run keeps what it measured
+            atomic_write(a.out, json.dumps(dict(seed=a.seed, round_objects=rnd, other_objects=other,
+                                                hands=res), indent=1))
+
+
+if __name__ == "__main__":
+    main()
