@@ -9,6 +9,8 @@ files is replayed on the C path (cheap on a CPU); the phase in which the object 
 grasp that MJX holds: marginally (a few mm past the threshold, a systematic offset between the two
 colliders) or by losing the object (a different outcome). An MJX replay of a sample of those
 grasps (``--mjx-per-hand``, slow on a CPU) gives MJX's own displacements for the same grasps.
+``--multiccd`` also replays every grasp on C with multi-CCD off (``mjDSBL_MULTICCD``: fewer contact
+points per geom pair), a check of the reading that more contact points creep less.
 
     python -m experiments.judge_gap_phases --results experiments/results/table1_v3r4 --seed 0 \\
         --out experiments/results/judge_gap_phases.json
@@ -21,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -81,6 +84,34 @@ def describe(disp: np.ndarray, final: np.ndarray, ncon: np.ndarray, threshold: f
                 median_final_mm=round(float(np.median(mm)), 1) if len(mm) else None,
                 first_exit={p: int((ex == i).sum()) for i, p in enumerate(PHASES)} | {"none": int((ex < 0).sum())},
                 no_contact_at_end=int((ncon == 0).sum()))
+
+
+def multiccd_study(results: Path, hand: str, objs: list[tuple[str, bool]], seed: int) -> dict:
+    """C with and without multi-CCD on every grasp of the hand's files on objs, round objects and
+    the others apart: success rate, contacts at the end, median displacement of the grasps in contact."""
+    out = {}
+    for rnd in (True, False):
+        acc = {"default": [], "multiccd_off": []}
+        for obj, is_round in objs:
+            f = next(iter(results.glob(f"{hand}/*/{obj}_s{seed}.npz")), None)
+            if is_round != rnd or f is None:
+                continue
+            q = np.load(f)["q"].astype(np.float64)
+            for name in acc:
+                sc = sim.make_scene(hand, obj)
+                if name == "multiccd_off":
+                    sc.mj_model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_MULTICCD)
+                acc[name].append(replay([sc], [q], "c")[0])
+        key = "round" if rnd else "other"
+        out[key] = {}
+        for name, rs in acc.items():
+            succ, ncon, fin = (np.concatenate([r[k] for r in rs]) for k in ("success", "ncon", "final"))
+            held = ncon > 0
+            out[key][name] = dict(grasps=int(len(succ)), rate=round(100 * float(succ.mean()), 1),
+                                  contacts_at_end=round(float(ncon[held].mean()), 2),
+                                  median_mm_in_contact=round(1e3 * float(np.median(fin[held])), 1))
+        print(json.dumps({"hand": hand, "multiccd": {key: out[key]}}), flush=True)
+    return out
 
 
 def hand_study(results: Path, hand: str, objs: list[tuple[str, bool]], seed: int, mjx_n: int,
@@ -151,6 +182,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--round", type=float, default=0.9, help="sphericity above which an object counts as round")
     ap.add_argument("--mjx-per-hand", type=int, default=0, help="MJX-only grasps replayed on MJX per hand")
+    ap.add_argument("--multiccd", action="store_true", help="only the C multi-CCD on/off comparison")
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args(argv)
     names = [o for s in a.splits.split(",") for o in assets.split_objects(s)]
@@ -161,8 +193,11 @@ def main(argv: list[str] | None = None) -> None:
     hands = a.hands.split(",") if a.hands else list(assets.split_hands("seen")) + list(assets.split_hands("unseen"))
     res = {}
     for h in hands:
-        res[h] = hand_study(a.results, h, objs, a.seed, a.mjx_per_hand, np.random.default_rng(a.seed))
-        print(json.dumps({"hand": h, **{k: v for k, v in res[h].items() if k != "mjx_replay"}}), flush=True)
+        if a.multiccd:
+            res[h] = multiccd_study(a.results, h, objs, a.seed)
+        else:
+            res[h] = hand_study(a.results, h, objs, a.seed, a.mjx_per_hand, np.random.default_rng(a.seed))
+            print(json.dumps({"hand": h, **{k: v for k, v in res[h].items() if k != "mjx_replay"}}), flush=True)
         if a.out:      # after every hand, so a cut run keeps what it measured
             atomic_write(a.out, json.dumps(dict(seed=a.seed, round_objects=rnd, other_objects=other,
                                                 hands=res), indent=1))
