@@ -24,6 +24,37 @@ def sphericity(mesh) -> float:
     return float(np.pi ** (1 / 3) * (6 * abs(h.volume)) ** (2 / 3) / h.area)
 
 
+def study_args(ap: argparse.ArgumentParser) -> None:
+    """The arguments the per-grasp gap studies (``judge_gap_contacts``, ``judge_gap_phases``) share."""
+    ap.add_argument("--results", type=Path, required=True, help="a Table I folder (eval run --out)")
+    ap.add_argument("--splits", default="cmap.test,ycb_novel.test")
+    ap.add_argument("--hands", default=None, help="comma-separated (default: the split file's seen and unseen hands)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--round", type=float, default=0.9, help="sphericity above which an object counts as round")
+
+
+def study_objects(a: argparse.Namespace) -> tuple[list[str], list[str], list[tuple[str, bool]], list[str]]:
+    """The studies' objects: the round ones of the splits, as many others (in split order), both as
+    (name, is_round) pairs, and the hands -> (round, other, pairs, hands)."""
+    names = [o for s in a.splits.split(",") for o in assets.split_objects(s)]
+    sph = {o: sphericity(objects.load_object(o).mesh) for o in names}
+    rnd = [o for o in names if sph[o] > a.round]
+    other = [o for o in names if sph[o] <= a.round][:len(rnd)]
+    hands = a.hands.split(",") if a.hands else list(assets.split_hands("seen")) + list(assets.split_hands("unseen"))
+    return rnd, other, [(o, True) for o in rnd] + [(o, False) for o in other], hands
+
+
+def judged_files(results: Path, hand: str, objs: list[tuple[str, bool]], seed: int):
+    """(object, is_round, its result file's arrays) for each of objs whose file of this seed both
+    judges labelled."""
+    for obj, is_round in objs:
+        f = next(iter(Path(results).glob(f"{hand}/*/{obj}_s{seed}.npz")), None)
+        if f is not None:
+            z = np.load(f)
+            if "success_mjx" in z.files:
+                yield obj, is_round, z
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", required=True, help="a Table I folder (eval run --out)")

@@ -22,10 +22,10 @@ import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from judge_gap_by_shape import sphericity  # noqa: E402
+from judge_gap_by_shape import judged_files, study_args, study_objects  # noqa: E402
 from sim_contact_pairs import _pairs, c_pairs  # noqa: E402
 
-from mango_jax import assets, objects, sim  # noqa: E402
+from mango_jax import sim  # noqa: E402
 from mango_jax.assets.fileio import atomic_write  # noqa: E402
 from mango_jax.sim.controller import check_inputs, closing_directions_np, grasp_states  # noqa: E402
 
@@ -41,13 +41,7 @@ def hand_rows(results: Path, hand: str, objs: list[str], seed: int, per_obj: int
         return d._impl.contact.dist, d._impl.contact.geom
 
     rows = []
-    for obj, is_round in objs:
-        f = next((p for p in results.glob(f"{hand}/*/{obj}_s{seed}.npz")), None)
-        if f is None:
-            continue
-        z = np.load(f)
-        if "success_mjx" not in z.files:
-            continue
+    for obj, is_round, z in judged_files(results, hand, objs, seed):
         sc = sim.make_scene(hand, obj)
         m, d = sc.mj_model, mujoco.MjData(sc.mj_model)
         q = check_inputs(sc, z["q"][:per_obj].astype(np.float64))
@@ -83,20 +77,11 @@ def summary(rows: list[dict]) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--results", type=Path, required=True, help="a Table I folder (eval run --out)")
-    ap.add_argument("--splits", default="cmap.test,ycb_novel.test")
-    ap.add_argument("--hands", default=None, help="comma-separated (default: the split file's seen and unseen hands)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--round", type=float, default=0.9, help="sphericity above which an object counts as round")
+    study_args(ap)
     ap.add_argument("--per-object", type=int, default=20)
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args(argv)
-    names = [o for s in a.splits.split(",") for o in assets.split_objects(s)]
-    sph = {o: sphericity(objects.load_object(o).mesh) for o in names}
-    rnd = [o for o in names if sph[o] > a.round]
-    other = [o for o in names if sph[o] <= a.round][:len(rnd)]     # as many others, in split order
-    objs = [(o, True) for o in rnd] + [(o, False) for o in other]
-    hands = a.hands.split(",") if a.hands else list(assets.split_hands("seen")) + list(assets.split_hands("unseen"))
+    rnd, other, objs, hands = study_objects(a)
     res = {}
     for h in hands:
         rows = hand_rows(a.results, h, objs, a.seed, a.per_object)

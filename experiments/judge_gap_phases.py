@@ -27,9 +27,9 @@ import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from judge_gap_by_shape import sphericity  # noqa: E402
+from judge_gap_by_shape import judged_files, study_args, study_objects  # noqa: E402
 
-from mango_jax import assets, objects, sim  # noqa: E402
+from mango_jax import sim  # noqa: E402
 from mango_jax.assets.fileio import atomic_write  # noqa: E402
 from mango_jax.sim import c_batch  # noqa: E402
 from mango_jax.sim.judge import _result  # noqa: E402
@@ -92,11 +92,10 @@ def multiccd_study(results: Path, hand: str, objs: list[tuple[str, bool]], seed:
     out = {}
     for rnd in (True, False):
         acc = {"default": [], "multiccd_off": []}
-        for obj, is_round in objs:
-            f = next(iter(results.glob(f"{hand}/*/{obj}_s{seed}.npz")), None)
-            if is_round != rnd or f is None:
+        for obj, is_round, z in judged_files(results, hand, objs, seed):
+            if is_round != rnd:
                 continue
-            q = np.load(f)["q"].astype(np.float64)
+            q = z["q"].astype(np.float64)
             for name in acc:
                 sc = sim.make_scene(hand, obj)
                 if name == "multiccd_off":
@@ -118,18 +117,12 @@ def hand_study(results: Path, hand: str, objs: list[tuple[str, bool]], seed: int
                rng: np.random.Generator) -> dict:
     """C replay of every grasp of the hand's files on objs; MJX replay of mjx_n MJX-only grasps."""
     rows, picks = [], []
-    for obj, is_round in objs:
-        f = next(iter(results.glob(f"{hand}/*/{obj}_s{seed}.npz")), None)
-        if f is None:
-            continue
-        z = np.load(f)
-        if "success_mjx" not in z.files:
-            continue
+    for obj, is_round, z in judged_files(results, hand, objs, seed):
         sc = sim.make_scene(hand, obj)
         t0 = time.time()
         r = replay([sc], [z["q"].astype(np.float64)], "c")[0]
         stored_c, stored_m = z["success_c"].astype(bool), z["success_mjx"].astype(bool)
-        rows.append(dict(object=obj, round=is_round, reproduced=int((r["success"] == stored_c).sum()),
+        rows.append(dict(object=obj, round=is_round, q=z["q"], reproduced=int((r["success"] == stored_c).sum()),
                          n=len(stored_c), c=r, stored_c=stored_c, stored_m=stored_m))
         only = np.flatnonzero(stored_m & ~stored_c)
         picks += [(len(rows) - 1, sc, k) for k in only]
@@ -158,8 +151,7 @@ def hand_study(results: Path, hand: str, objs: list[tuple[str, bool]], seed: int
         for ri, _, k in sub:
             by_obj.setdefault(ri, []).append(k)
         scenes = [next(s for i, s, _ in sub if i == ri) for ri in by_obj]
-        qs = [np.load(next(iter(results.glob(f"{hand}/*/{rows[ri]['object']}_s{seed}.npz"))))["q"][ks]
-              .astype(np.float64) for ri, ks in by_obj.items()]
+        qs = [rows[ri]["q"][ks].astype(np.float64) for ri, ks in by_obj.items()]
         t0 = time.time()
         rs = replay(scenes, qs, "mjx")
         disp, final, succ = ([r[k] for r in rs] for k in ("disp", "final", "success"))
@@ -176,21 +168,12 @@ def hand_study(results: Path, hand: str, objs: list[tuple[str, bool]], seed: int
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--results", type=Path, required=True, help="a Table I folder (eval run --out)")
-    ap.add_argument("--splits", default="cmap.test,ycb_novel.test")
-    ap.add_argument("--hands", default=None, help="comma-separated (default: the split file's seen and unseen hands)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--round", type=float, default=0.9, help="sphericity above which an object counts as round")
+    study_args(ap)
     ap.add_argument("--mjx-per-hand", type=int, default=0, help="MJX-only grasps replayed on MJX per hand")
     ap.add_argument("--multiccd", action="store_true", help="only the C multi-CCD on/off comparison")
     ap.add_argument("--out", type=Path, default=None)
     a = ap.parse_args(argv)
-    names = [o for s in a.splits.split(",") for o in assets.split_objects(s)]
-    sph = {o: sphericity(objects.load_object(o).mesh) for o in names}
-    rnd = [o for o in names if sph[o] > a.round]
-    other = [o for o in names if sph[o] <= a.round][:len(rnd)]     # as many others, in split order
-    objs = [(o, True) for o in rnd] + [(o, False) for o in other]
-    hands = a.hands.split(",") if a.hands else list(assets.split_hands("seen")) + list(assets.split_hands("unseen"))
+    rnd, other, objs, hands = study_objects(a)
     res = {}
     for h in hands:
         if a.multiccd:
