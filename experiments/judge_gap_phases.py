@@ -31,9 +31,6 @@ from judge_gap_by_shape import judged_files, study_args, study_objects  # noqa: 
 
 from mango_jax import sim  # noqa: E402
 from mango_jax.assets.fileio import atomic_write  # noqa: E402
-from mango_jax.sim import c_batch  # noqa: E402
-from mango_jax.sim.judge import _result  # noqa: E402
-from mango_jax.sim.controller import check_inputs, closing_directions_np, grasp_states  # noqa: E402
 
 PHASES = ["+x", "+y", "+z", "-x", "-y", "-z"]
 # C's final displacement (mm) of a grasp it fails: how far past the 20 mm threshold.
@@ -54,23 +51,10 @@ def first_exit(disp: np.ndarray, threshold: float) -> np.ndarray:
 
 
 def replay(scenes, qs, backend: str) -> list[dict]:
-    """The simulation test on one q [B_k, Q] per scene, with its per-phase record: per scene
-    success [B_k], disp [B_k, 6] (m), ncon [B_k], final [B_k]. Same states and success rule as
-    ``sim.evaluate_many`` (on MJX the scenes share one compiled, stacked rollout)."""
-    qs = [check_inputs(sc, q) for sc, q in zip(scenes, qs)]
-    dirs = [closing_directions_np(sc, q) for sc, q in zip(scenes, qs)]
-    states = [grasp_states(sc, q, d) for sc, q, d in zip(scenes, qs, dirs)]
-    if backend == "c":
-        raws = [c_batch.run(sc, *st) for sc, st in zip(scenes, states)]
-    else:
-        from mango_jax.sim import mjx_batch
-        raws = mjx_batch.run_many(scenes, *zip(*states))
-    out = []
-    for raw, d, sc in zip(raws, dirs, scenes):
-        res = _result(raw, d, sc.cfg, backend)
-        out.append(dict(success=res.success, disp=phase_displacements(np.asarray(raw["com"])),
-                        ncon=res.contact_count, final=res.displacement))
-    return out
+    """``sim.evaluate_many`` with its per-phase record: per scene success [B_k], disp [B_k, 6] (m),
+    ncon [B_k], final [B_k] (on MJX the scenes share one compiled, stacked rollout)."""
+    return [dict(success=r.success, disp=phase_displacements(r.com), ncon=r.contact_count, final=r.displacement)
+            for r in sim.evaluate_many(scenes, qs, backend)]
 
 
 def describe(disp: np.ndarray, final: np.ndarray, ncon: np.ndarray, threshold: float) -> dict:

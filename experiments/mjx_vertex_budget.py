@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mango_jax.assets.fileio import atomic_write
+
 
 def _timed(f, *args, repeats: int = 5) -> tuple[float, float]:
     """(seconds of the first call, compilation included; median seconds of the next ``repeats``)."""
@@ -122,9 +124,7 @@ def main() -> None:
             print(json.dumps(r), flush=True)
     out = dict(object=a.object, batch=a.batch, steps=a.steps, grasps=a.grasps, rows=rows,
                device="this machine's CPU", cpu=os.cpu_count())
-    tmp = Path(a.out).with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, indent=1))
-    os.replace(tmp, a.out)
+    atomic_write(Path(a.out), json.dumps(out, indent=1))
 
 
 if __name__ == "__main__":

@@ -105,7 +105,9 @@ class SimResult:
     success [B] bool; displacement [B] m (object COM, end of closing -> end of pushes);
     contact_count [B] hand-object contacts at the end; penetration [B] m (max hand-object
     penetration at the input pose q, before simulation); diverged [B] bool;
-    directions [B, J] closing direction (+1/-1) of every hand joint; backend 'mjx' or 'c'.
+    directions [B, J] closing direction (+1/-1) of every hand joint; backend 'mjx' or 'c';
+    com [B, 7, 3] the object's centre of mass at the end of closing and of each push (PUSH_DIRS
+    order), for diagnostics (None where a result was not made by a rollout).
     """
     success: np.ndarray
     displacement: np.ndarray
@@ -114,6 +116,7 @@ class SimResult:
     diverged: np.ndarray
     directions: np.ndarray
     backend: str
+    com: np.ndarray | None = None
 
     def summary(self) -> dict:
         return dict(n=int(len(self.success)), success_rate=float(np.mean(self.success)),

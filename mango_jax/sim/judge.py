@@ -25,7 +25,7 @@ def _result(raw: dict, dirs, cfg: SimConfig, backend: str) -> SimResult:
     success = (disp < cfg.success_dist) & (ncon > 0) & ~bad
     return SimResult(success=success, displacement=disp.astype(np.float32), contact_count=ncon,
                      penetration=np.asarray(raw["pen"], np.float32), diverged=bad,
-                     directions=np.asarray(dirs, np.int8), backend=backend)
+                     directions=np.asarray(dirs, np.int8), backend=backend, com=np.asarray(com))
 
 
 def empty_result(n_joints: int, cfg: SimConfig, backend: str) -> SimResult:

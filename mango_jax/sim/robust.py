@@ -59,7 +59,7 @@ def _pruned_result(r: SimResult, keep: np.ndarray, B: int) -> SimResult:
     return SimResult(success=full(r.success, False), displacement=full(r.displacement, np.inf),
                      contact_count=full(r.contact_count, 0), penetration=full(r.penetration, np.nan),
                      diverged=full(r.diverged, False), directions=full(r.directions, 0),
-                     backend=r.backend)
+                     backend=r.backend, com=None if r.com is None else full(r.com, np.nan))
 
 
 def evaluate_robust(hand, obj, q, backend: str = "auto", variants=None,
