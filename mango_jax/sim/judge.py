@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mango_jax.sim import c_batch
-from mango_jax.sim.config import SimConfig, SimResult
+from mango_jax.sim.config import PUSH_DIRS, SimConfig, SimResult
 from mango_jax.sim.controller import check_inputs, closing_directions_np, grasp_states
 from mango_jax.sim.scene import Scene, make_scene
 
@@ -30,7 +30,7 @@ def _result(raw: dict, dirs, cfg: SimConfig, backend: str) -> SimResult:
 
 def empty_result(n_joints: int, cfg: SimConfig, backend: str) -> SimResult:
     """A SimResult of zero grasps, with the dtypes and shapes :func:`_result` gives any batch."""
-    raw = {"com": np.zeros((0, 2, 3)), "bad": np.zeros(0, bool), "ncon": np.zeros(0), "pen": np.zeros(0)}
+    raw = {"com": np.zeros((0, len(PUSH_DIRS) + 1, 3)), "bad": np.zeros(0, bool), "ncon": np.zeros(0), "pen": np.zeros(0)}
     return _result(raw, np.zeros((0, n_joints)), cfg, backend)
 
 
