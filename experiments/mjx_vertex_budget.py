@@ -6,8 +6,8 @@ face axis ((F1 + F2) x (V1 + V2) dot products) and every edge pair (E1 x E2), al
 early out; a 32-vertex hull has about 60 faces and 90 edges. This script re-decomposes one object
 with tighter vertex bounds and measures, per hand and bound:
 
-* the time of MJX's kinematics, of kinematics plus the collision pass, and of one full step
-  (``mjx.step``), each ``steps`` times in a loop, jitted and vmapped over B grasp poses, on this
+* the time of kinematics plus MJX's collision pass, and of one full step (``mjx.step``), each
+  ``steps`` times in a loop, jitted and vmapped over B grasp poses, on this
   machine (FLOP ratios carry to a GPU; absolute times do not);
 * the C judge's labels on the same grasps, against the nominal 32-vertex bound (what the change
   would do to the benchmark's numbers);
@@ -73,7 +73,6 @@ def measure(hand: str, obj: str, vertices: int, q: np.ndarray, batch: int, steps
             return jax.vmap(one)(qp)
         return g
 
-    kinematics = looped(lambda d: mjx.kinematics(mx, d).xpos.sum())
     collide = looped(lambda d: mjx.collision(mx, mjx.kinematics(mx, d))._impl.contact.dist.sum())
 
     @jax.jit
@@ -83,7 +82,6 @@ def measure(hand: str, obj: str, vertices: int, q: np.ndarray, batch: int, steps
             return jax.lax.fori_loop(0, steps, lambda i, d: mjx.step(mx, d), d).qpos
         return jax.vmap(one)(qp, u)
 
-    k_first, t_kin = _timed(kinematics, qpen)
     c_first, t_col = _timed(collide, qpen)
     s_first, t_run = _timed(run, qpen, ctrl)
     labels = sim.evaluate(scene, None, q, backend="c", nthread=os.cpu_count()).success
@@ -92,10 +90,9 @@ def measure(hand: str, obj: str, vertices: int, q: np.ndarray, batch: int, steps
                 hulls=scene.n_hulls,
                 max_hull_vertices=int(max(len(h.vertices) for h in hulls)),
                 hull_volume_cm3=round(float(sum(h.volume for h in hulls)) * 1e6, 2),
-                kinematics_ms=round(t_kin / steps * 1e3, 2),
                 kinematics_collision_ms=round(t_col / steps * 1e3, 2),
                 step_ms=round(t_run / steps * 1e3, 2),
-                compile_s=round(k_first - t_kin + c_first - t_col + s_first - t_run, 1),
+                compile_s=round(c_first - t_col + s_first - t_run, 1),
                 labels=labels.astype(int).tolist())
 
 
