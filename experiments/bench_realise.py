@@ -1,7 +1,8 @@
 """Synthesis speed of the main job (field network + realisation, no simulation), issue 19 item 5.
 
     python experiments/bench_realise.py [--hands shadowhand,allegro,barrett,sharpawave]
-        [--object ycb+mustard_bottle] [--batches 100,1000] [--repeats 3] [--restarts 1] [--out results.json]
+        [--object ycb+mustard_bottle] [--batches 100,1000] [--repeats 3] [--restarts 1]
+        [--set target_steps=800 lambda_target=300] [--out results.json]
 
 Times ``jax.jit(mango_jax.synthesize)`` with the committed release and the default RealiseConfig
 (``--restarts K``: K starts per grasp, each batch's grasps/s counts the n grasps kept, not the K n runs):
@@ -54,6 +55,8 @@ def main(argv=None) -> int:
     p.add_argument("--batches", default="100,1000")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--restarts", type=int, default=1, help="starts per grasp (RealiseConfig.restarts)")
+    p.add_argument("--set", nargs="*", default=[],
+                   help="RealiseConfig overrides key=value, e.g. target_steps=800 lambda_target=300")
     p.add_argument("--out", default=None)
     p.add_argument("--record", default=None, help="also write a results record (eval.records) here")
     p.add_argument("--reference-field", action="store_true",
@@ -70,7 +73,9 @@ def main(argv=None) -> int:
         p.error(f"--restarts must be >= 1, got {a.restarts}")
     fm = mj.load_field_model()
     from mango_jax.optim import RealiseConfig
-    cfg = None if a.restarts == 1 else RealiseConfig(field=fm.cfg.fields, restarts=a.restarts)
+    from mango_jax import config as config_lib
+    cfg = None if a.restarts == 1 and not a.set else config_lib.apply_overrides(
+        RealiseConfig(field=fm.cfg.fields, restarts=a.restarts), a.set)
     prims = mj.load_primitives(a.object)
     dev = jax.devices()[0]
     rows = []
@@ -97,7 +102,7 @@ def main(argv=None) -> int:
             columns=cols, rows=[[r["hand"], r["batch"], r["grasps_per_s"], r["ms_per_batch"],
                                  r["first_call_s"]] for r in rows],
             numbers=dict(rows=rows), note=f"object {a.object}, best of {a.repeats} calls after the first, "
-            f"{a.restarts} start(s) per grasp"
+            f"{a.restarts} start(s) per grasp" + (f", RealiseConfig {' '.join(a.set)}" if a.set else "")
             + (", the einsum field of before the fused form" if a.reference_field else ""))
     return 0
 

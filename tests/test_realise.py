@@ -273,3 +273,67 @@ def test_best_of_keeps_the_lowest_energy_restart():
     np.testing.assert_array_equal(np.asarray(qb), np.asarray(q)[[1, 2], [0, 1]])
     np.testing.assert_array_equal(np.asarray(ib["loss"]), [2.0, 0.5])
     np.testing.assert_array_equal(np.asarray(ib["loss_trace"]), np.asarray(info["loss_trace"])[[1, 2], [0, 1]])
+
+
+def test_keypoint_targets_read_the_points_back(hm, data):
+    """A row of the true field pins its keypoint down. From M* of real validation grasps (one per
+    object): with the release's 8 mm sigma floor keypoint_targets returns P(q*) to within 0.1 mm
+    for 90% of the keypoints; on the fitted thin plates it fails where coplanar plates leave a
+    point undetermined (most of the cube's), and its misfit says which: every point of misfit
+    < 1e-6 is within 0.1 mm and no other is. Another grasp's field gives that grasp's points."""
+    prims, hg = data
+    rows = [hg.val[hg.obj[hg.val] == o][0] for o in range(len(OBJECTS))]
+    fn = jax.jit(R.keypoint_targets)
+    exact_thin = []
+    for floor in (0.008, 0.0):
+        for r in rows:
+            ps = _one(fields.with_sigma_floor(prims, floor), int(hg.obj[r]))
+            p_star = jnp.asarray(hg.p_star[r])
+            t, resid = fn(fields.field(p_star, ps), ps)
+            assert t.shape == p_star.shape and resid.shape == (hm.n_keypoints,)
+            exact = np.linalg.norm(np.asarray(t) - np.asarray(p_star), axis=-1) < 1e-4
+            np.testing.assert_array_equal(exact, np.asarray(resid) < 1e-6)
+            if floor:
+                assert exact.mean() > 0.9, (OBJECTS[int(hg.obj[r])], exact.mean())
+            else:
+                exact_thin.append(exact.mean())
+    assert min(exact_thin) < 0.2 and max(exact_thin) > 0.9, exact_thin
+    # the targets follow the field: a second grasp on the same object gives its own points
+    o = int(hg.obj[rows[0]])
+    second = hg.val[hg.obj[hg.val] == o][1]
+    ps = _one(fields.with_sigma_floor(prims, 0.008), o)
+    t, _ = fn(fields.field(jnp.asarray(hg.p_star[second]), ps), ps)
+    d = lambda r: np.linalg.norm(np.asarray(t) - hg.p_star[r], axis=-1)
+    assert np.mean(d(second) < 1e-4) > 0.9 and np.median(d(rows[0])) > 0.01
+
+
+def test_targets_stage_recovers_grasps_from_far_starts(hm, data):
+    """From uniform starts 10-20 cm away (keypoint error), the targets stage alone (inverse
+    kinematics towards the points read from M*, 8 mm floor) brings the hand onto the true grasp: median
+    keypoint error below 5 mm over one validation grasp per object, where the energy alone
+    ends tens of mm away (realise_oracle.md), and the joints stay inside their limits."""
+    prims, hg = data
+    rows = np.asarray([hg.val[hg.obj[hg.val] == o][0] for o in range(len(OBJECTS))])
+    ps = jax.tree_util.tree_map(lambda a: a[jnp.asarray(hg.obj[rows])], fields.with_sigma_floor(prims, 0.008))
+    p_star = jnp.asarray(hg.p_star[rows])
+    m_star = jax.vmap(fields.field)(p_star, ps)
+    keys = jax.random.split(jax.random.key(3), len(rows))
+    q0 = jax.jit(jax.vmap(lambda kk, pr: handmodel.initial_q(kk, hm, pr)))(keys, ps)
+    cfg = dataclasses.replace(R.RealiseConfig(), steps=0, target_steps=400)
+    q, info = R.realise_batch(hm, ps, m_star, q0, cfg)
+    kp = jax.jit(jax.vmap(lambda x: handmodel.keypoints(hm, x)))
+    err0 = 1e3 * np.linalg.norm(kp(q0) - p_star, axis=-1).mean(-1)
+    err = 1e3 * np.linalg.norm(kp(q) - p_star, axis=-1).mean(-1)
+    assert err0.min() > 50
+    assert np.median(err) < 5.0, err
+    assert np.all(np.asarray(info["target_rms"]) < 0.05)
+    lo, hi = np.asarray(hm.q_lower), np.asarray(hm.q_upper)
+    assert np.all((np.asarray(q)[:, 6:] >= lo[6:]) & (np.asarray(q)[:, 6:] <= hi[6:]))
+    # The paper's energy after it drifts off the grasp (its L_pen is not 0 at q*); the pull
+    # towards the targets (lambda_target) keeps it there.
+    errs = {}
+    for lam in (0.0, 300.0):
+        c = dataclasses.replace(cfg, steps=60, lambda_target=lam)
+        qe, _ = R.realise_batch(hm, ps, m_star, q0, c)
+        errs[lam] = 1e3 * np.linalg.norm(kp(qe) - p_star, axis=-1).mean(-1)
+    assert np.median(errs[300.0]) < 0.5 * np.median(errs[0.0]), errs

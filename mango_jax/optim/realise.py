@@ -21,6 +21,10 @@ joints, ``lr_trans`` m for the wrist translation, cosine-decayed to ``lr_final``
 their leaders, a leader confined to where its followers stay inside theirs; the wrist is free). One
 setting for every hand; nothing here depends on a hand's name.
 
+Optional, off by default (``RealiseConfig.target_steps``): a targets stage first reads each
+keypoint's position back from its row of M^ (:func:`keypoint_targets`) and moves the hand there by
+inverse kinematics, so that the energy above starts near the grasp the field describes.
+
 Everything is pure and jittable: the hand (a :class:`~mango_jax.hands.handmodel.HandModel`
 pytree), the object's primitives and the target field are arguments, so one compilation per hand
 serves every object of G primitives. :func:`realise` is one grasp (vmap it); :func:`realise_batch`
@@ -74,6 +78,21 @@ class RealiseConfig:
     # (q0, z) draws and the one of lowest final energy is kept (``best_of``; no simulation). 1 is
     # the paper's single start; realise() itself always runs one.
     restarts: int = 1
+    # Targets stage (off by default; not in the paper): before the energy above, read each
+    # keypoint's position back from its row of M^ (``keypoint_targets``: the field of a point
+    # pins it down, as trilateration does) and run ``target_steps`` Adam steps of inverse
+    # kinematics towards those points (weights w_i). The one-sided, anisotropic guidance hardly
+    # carries the hand around the object from a far start; point targets do
+    # (experiments/results/realise_oracle.md, "Targets stage").
+    target_steps: int = 0
+    target_lr: float = 0.1        # its Adam steps (rad, m), cosine-decayed like the energy's
+    target_lr_trans: float = 0.02
+    # With the targets stage, the energy stage's objective also gets lambda_target * the weighted
+    # RMS distance (m) to the targets, which keeps it near the grasp the targets describe (the
+    # energy alone drifts off: its L_pen is not near 0 even at a true grasp).
+    lambda_target: float = 0.0
+    target_lm_steps: int = 10     # Levenberg-Marquardt iterations per keypoint
+    target_starts: int = 1        # LM starts per keypoint: the centres of its smallest M^_ij
 
     def validate(self) -> None:
         for name in ("field", "pen_nearest"):
@@ -81,8 +100,14 @@ class RealiseConfig:
                 raise ValueError(f"RealiseConfig.{name}={getattr(self, name)!r}; valid: {fields.KINDS}")
         if self.steps < 0 or self.pen_k < 1 or self.self_k < 1 or self.restarts < 1:
             raise ValueError("RealiseConfig: steps must be >= 0 and pen_k, self_k, restarts >= 1")
-        if not (self.lr > 0 and self.lr_trans > 0 and 0 <= self.lr_final <= 1):
-            raise ValueError("RealiseConfig: lr, lr_trans must be > 0 and lr_final in [0, 1]")
+        if (self.target_steps < 0 or self.target_lm_steps < 1 or self.target_starts < 1
+                or self.lambda_target < 0):
+            raise ValueError("RealiseConfig: target_steps and lambda_target must be >= 0, "
+                             "target_lm_steps and target_starts >= 1")
+        if not (min(self.lr, self.lr_trans, self.target_lr, self.target_lr_trans) > 0
+                and 0 <= self.lr_final <= 1):
+            raise ValueError("RealiseConfig: lr, lr_trans, target_lr, target_lr_trans must be > 0 "
+                             "and lr_final in [0, 1]")
 
 
 def _top_k_sum(x: jax.Array, k: int) -> jax.Array:
@@ -141,10 +166,74 @@ def loss_terms(hm: HandModel, prims: PrimitiveSet, m_hat: jax.Array, q: jax.Arra
     return dict(loss=loss, guide=g, pen=pen, self=slf, depth=jnp.max(-s))
 
 
-def _lr_scale(cfg: RealiseConfig, t: jax.Array) -> jax.Array:
-    """Cosine decay from 1 at step 0 to cfg.lr_final at the last step."""
-    frac = t / max(cfg.steps - 1, 1)
-    return cfg.lr_final + (1 - cfg.lr_final) * 0.5 * (1 + jnp.cos(jnp.pi * frac))
+def keypoint_targets(m_hat: jax.Array, prims: PrimitiveSet, kind: str = "mahalanobis",
+                     steps: int = 10, starts: int = 1) -> tuple[jax.Array, jax.Array]:
+    """Points whose field matches each row of a target field: m_hat [N, G] -> (t [N, 3] m,
+    residual [N], the mean squared log1p misfit at t).
+
+    Per keypoint i, Levenberg-Marquardt on the misfit of M_j(p) to M^_ij over the G primitives,
+    from the centres of its ``starts`` smallest M^_ij, each start in two forms of the residual,
+    log1p M - log1p M^ and (M - M^) / (1 + M^); the point of lowest log1p misfit is kept. A row of
+    the true field pins its point down (G distances in known frames). The log form recovers it on
+    thickened primitives (a sigma floor), the relative one on the fitted thin plates, where
+    log1p M has a cusp at each plate's plane (tests/test_realise.py).
+    """
+    lm = jnp.log1p(m_hat)
+    field = lambda p: fields.field(p[None], prims, kind)[0]                      # [3] -> [G]
+    log_res = lambda p, row: jnp.log1p(field(p)) - row
+    rel_res = lambda p, row: (field(p) - jnp.expm1(row)) / jnp.exp(row)
+
+    def solve(res, p0, row):
+        def step(p, _):
+            r, jac = res(p, row), jax.jacfwd(res)(p, row)                          # [G], [G, 3]
+            h = jac.T @ jac
+            # damping relative to the curvature's scale; a step is kept only if it lowers the misfit
+            dp = -jnp.linalg.solve(h + 1e-3 * (jnp.trace(h) / 3 + 1e-9) * jnp.eye(3), jac.T @ r)
+            better = jnp.mean(jnp.square(res(p + dp, row))) < jnp.mean(jnp.square(r))
+            return jnp.where(better, p + dp, p), None
+
+        p, _ = jax.lax.scan(step, p0, None, length=steps)
+        return p, jnp.mean(jnp.square(log_res(p, row)))
+
+    def one(row, p0s):                                                           # [G], [C, 3]
+        p, r = zip(*(jax.vmap(lambda p0: solve(res, p0, row))(p0s) for res in (log_res, rel_res)))
+        p, r = jnp.concatenate(p), jnp.concatenate(r)                            # [2C, 3], [2C]
+        k = jnp.argmin(r)
+        return p[k], r[k]
+
+    idx = jax.lax.top_k(-m_hat, starts)[1]                                        # [N, C]
+    return jax.vmap(one)(lm, prims.mu[idx])
+
+
+def _lr_scale(steps: int, lr_final: float, t: jax.Array) -> jax.Array:
+    """Cosine decay from 1 at step 0 to lr_final at the last of ``steps``."""
+    frac = t / max(steps - 1, 1)
+    return lr_final + (1 - lr_final) * 0.5 * (1 + jnp.cos(jnp.pi * frac))
+
+
+def _adam(loss_fn, q: jax.Array, steps: int, lr: float, lr_trans: float, cfg: RealiseConfig,
+          project) -> tuple[jax.Array, jax.Array]:
+    """``steps`` projected Adam steps on loss_fn(q) -> [] from a feasible q [Q]: (q, losses
+    [steps], the loss before each step). Steps of lr rad (wrist rotation, joints) and lr_trans m
+    (wrist translation), cosine-decayed to cfg.lr_final of themselves."""
+    nq = q.shape[-1]
+    step_size = jnp.concatenate([jnp.full((3,), lr_trans), jnp.full((nq - 3,), lr)])
+    value_grad = jax.value_and_grad(loss_fn)
+
+    def step(carry, t):
+        q, mu, nu = carry
+        loss, g = value_grad(q)
+        g = jnp.where(jnp.isfinite(g), g, 0.0)
+        mu = cfg.b1 * mu + (1 - cfg.b1) * g
+        nu = cfg.b2 * nu + (1 - cfg.b2) * g * g
+        tt = (t + 1).astype(jnp.float32)
+        mhat, vhat = mu / (1 - cfg.b1 ** tt), nu / (1 - cfg.b2 ** tt)
+        q = project(q - _lr_scale(steps, cfg.lr_final, t) * step_size * mhat / (jnp.sqrt(vhat) + 1e-12))
+        return (q, mu, nu), loss
+
+    zeros = jnp.zeros_like(q)
+    (q, *_), losses = jax.lax.scan(step, (q, zeros, zeros), jnp.arange(steps))
+    return q, losses
 
 
 def realise(hm: HandModel, prims: PrimitiveSet, m_hat: jax.Array, q0: jax.Array,
@@ -154,35 +243,34 @@ def realise(hm: HandModel, prims: PrimitiveSet, m_hat: jax.Array, q0: jax.Array,
     hm: the hand; prims: one object's G primitives; m_hat [N, G] target field (same kind as
     cfg.field); q0 [Q] start (projected onto the feasible set first).
     Returns (q [Q] feasible: joints within limits, mimic couplings exact; info: loss_terms at q
-    plus loss0, the energy at the projected q0, and loss_trace [steps], the energy before each
-    step). Jittable with cfg static; vmap over grasps (and over objects: prims and m_hat take
-    the batch axis).
+    plus loss0, the energy at the start of the energy stage, and loss_trace [steps], the energy
+    before each step; with cfg.target_steps also target_rms, the weighted RMS distance (m) of the
+    keypoints at q to their targets). Jittable with cfg static; vmap over
+    grasps (and over objects: prims and m_hat take the batch axis).
     """
     cfg.validate()
     bounds = handmodel.feasible_bounds(hm)
     project = lambda q: handmodel.project_q(hm, q, bounds)
-    nq = q0.shape[-1]
-    step_size = jnp.concatenate([jnp.full((3,), cfg.lr_trans), jnp.full((nq - 3,), cfg.lr)])
-    value_grad = jax.value_and_grad(lambda q: loss_terms(hm, prims, m_hat, q, cfg)["loss"])
-
-    def step(carry, t):
-        q, mu, nu, _ = carry
-        loss, g = value_grad(q)
-        g = jnp.where(jnp.isfinite(g), g, 0.0)
-        mu = cfg.b1 * mu + (1 - cfg.b1) * g
-        nu = cfg.b2 * nu + (1 - cfg.b2) * g * g
-        tt = (t + 1).astype(jnp.float32)
-        mhat, vhat = mu / (1 - cfg.b1 ** tt), nu / (1 - cfg.b2 ** tt)
-        q = project(q - _lr_scale(cfg, t) * step_size * mhat / (jnp.sqrt(vhat) + 1e-12))
-        return (q, mu, nu, loss), loss
-
     q = project(jnp.asarray(q0, jnp.float32))
-    zeros = jnp.zeros_like(q)
-    carry = (q, zeros, zeros, jnp.zeros((), jnp.float32))
-    (q, *_), losses = jax.lax.scan(step, carry, jnp.arange(cfg.steps))
+    extra, anchor = {}, (lambda q: 0.0)
+    if cfg.target_steps > 0:
+        t, resid = keypoint_targets(m_hat, prims, cfg.field, cfg.target_lm_steps, cfg.target_starts)
+        # points the field does not pin down (misfit well above the typical one) count less
+        med = jnp.median(resid) + 1e-12
+        w = hm.weights * med / (resid + med)
+        w = w / jnp.sum(w)
+        ik = lambda q: jnp.sum(w * jnp.sum(jnp.square(handmodel.keypoints(hm, q) - t), axis=-1))
+        q, _ = _adam(ik, q, cfg.target_steps, cfg.target_lr, cfg.target_lr_trans, cfg, project)
+        if cfg.lambda_target > 0:
+            anchor = lambda q: cfg.lambda_target * jnp.sqrt(ik(q) + 1e-12)
+    energy = lambda q: loss_terms(hm, prims, m_hat, q, cfg)["loss"] + anchor(q)
+    q, losses = _adam(energy, q, cfg.steps, cfg.lr, cfg.lr_trans, cfg, project)
+    if cfg.target_steps > 0:
+        extra["target_rms"] = jnp.sqrt(ik(q))
     info = loss_terms(hm, prims, m_hat, q, cfg)
     info["loss0"] = (losses[0] if cfg.steps > 0 else info["loss"])
     info["loss_trace"] = losses
+    info.update(extra)
     return q, info
 
 
