@@ -81,7 +81,8 @@ class RealiseConfig:
     # Targets stage (off by default; not in the paper): before the energy above, read each
     # keypoint's position back from its row of M^ (``keypoint_targets``: the field of a point
     # pins it down, as trilateration does) and run ``target_steps`` Adam steps of inverse
-    # kinematics towards those points (weights w_i). The one-sided, anisotropic guidance hardly
+    # kinematics towards those points (weights w_i, lowered where the fit's misfit says the field
+    # does not pin a point down). The one-sided, anisotropic guidance hardly
     # carries the hand around the object from a far start; point targets do
     # (experiments/results/realise_oracle.md, "Targets stage").
     target_steps: int = 0
@@ -185,7 +186,8 @@ def keypoint_targets(m_hat: jax.Array, prims: PrimitiveSet, kind: str = "mahalan
 
     def solve(res, p0, row):
         def step(p, _):
-            r, jac = res(p, row), jax.jacfwd(res)(p, row)                          # [G], [G, 3]
+            # the Jacobian [G, 3] and the residual [G] of one forward-mode pass
+            jac, r = jax.jacfwd(lambda x: (lambda v: (v, v))(res(x, row)), has_aux=True)(p)
             h = jac.T @ jac
             # damping relative to the curvature's scale; a step is kept only if it lowers the misfit
             dp = -jnp.linalg.solve(h + 1e-3 * (jnp.trace(h) / 3 + 1e-9) * jnp.eye(3), jac.T @ r)
