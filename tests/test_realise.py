@@ -280,16 +280,19 @@ def test_keypoint_targets_read_the_points_back(hm, data):
     object): with the release's 8 mm sigma floor keypoint_targets returns P(q*) to within 0.1 mm
     for 90% of the keypoints; on the fitted thin plates it fails where coplanar plates leave a
     point undetermined (most of the cube's), and its misfit says which: every point of misfit
-    < 1e-6 is within 0.1 mm and no other is. Another grasp's field gives that grasp's points."""
+    < 1e-6 is within 0.1 mm and no other is. Another grasp's field gives that grasp's points.
+    One residual form does the work of both: the log form with the floor, the relative one on the
+    thin plates (where the log form alone recovers few points)."""
     prims, hg = data
     rows = [hg.val[hg.obj[hg.val] == o][0] for o in range(len(OBJECTS))]
-    fn = jax.jit(R.keypoint_targets)
-    exact_thin = []
+    fn = jax.jit(R.keypoint_targets, static_argnames=("residual",))
+    exact_thin, single = [], {0.008: [], 0.0: []}
     for floor in (0.008, 0.0):
         for r in rows:
             ps = _one(fields.with_sigma_floor(prims, floor), int(hg.obj[r]))
             p_star = jnp.asarray(hg.p_star[r])
-            t, resid = fn(fields.field(p_star, ps), ps)
+            m_star = fields.field(p_star, ps)
+            t, resid = fn(m_star, ps)
             assert t.shape == p_star.shape and resid.shape == (hm.n_keypoints,)
             exact = np.linalg.norm(np.asarray(t) - np.asarray(p_star), axis=-1) < 1e-4
             np.testing.assert_array_equal(exact, np.asarray(resid) < 1e-6)
@@ -297,7 +300,18 @@ def test_keypoint_targets_read_the_points_back(hm, data):
                 assert exact.mean() > 0.9, (OBJECTS[int(hg.obj[r])], exact.mean())
             else:
                 exact_thin.append(exact.mean())
+            for form in ("log", "relative"):
+                t1, _ = fn(m_star, ps, residual=form)
+                e1 = np.linalg.norm(np.asarray(t1) - np.asarray(p_star), axis=-1) < 1e-4
+                single[floor].append((form, e1.mean() - exact.mean()))
     assert min(exact_thin) < 0.2 and max(exact_thin) > 0.9, exact_thin
+    worst = lambda floor, form: min(d for f, d in single[floor] if f == form)
+    assert worst(0.008, "log") > -0.02 and worst(0.0, "relative") > -0.02, single
+    assert worst(0.0, "log") < -0.5, single
+    with pytest.raises(ValueError, match="residual"):
+        R.keypoint_targets(m_star, ps, residual="square")
+    with pytest.raises(ValueError, match="target_residual"):
+        R.RealiseConfig(target_residual="square").validate()
     # the targets follow the field: a second grasp on the same object gives its own points
     o = int(hg.obj[rows[0]])
     second = hg.val[hg.obj[hg.val] == o][1]

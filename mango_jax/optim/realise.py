@@ -44,6 +44,10 @@ from mango_jax.fields import PrimitiveSet
 from mango_jax.hands.handmodel import HandModel
 
 
+# the residual forms of keypoint_targets (RealiseConfig.target_residual)
+RESIDUALS = ("both", "log", "relative")
+
+
 @dataclasses.dataclass(frozen=True)
 class RealiseConfig:
     """One setting for every hand. Lengths in metres, angles in radians.
@@ -94,6 +98,9 @@ class RealiseConfig:
     lambda_target: float = 0.0
     target_lm_steps: int = 10     # Levenberg-Marquardt iterations per keypoint
     target_starts: int = 1        # LM starts per keypoint: the centres of its smallest M^_ij
+    # the fit's residual forms (RESIDUALS): "log" alone suffices on primitives with a sigma floor
+    # (the v3 release's 8 mm), "relative" on the thin plates as fitted; "both" is either at twice the cost
+    target_residual: str = "both"
 
     def validate(self) -> None:
         for name in ("field", "pen_nearest"):
@@ -105,6 +112,8 @@ class RealiseConfig:
                 or self.lambda_target < 0):
             raise ValueError("RealiseConfig: target_steps and lambda_target must be >= 0, "
                              "target_lm_steps and target_starts >= 1")
+        if self.target_residual not in RESIDUALS:
+            raise ValueError(f"RealiseConfig.target_residual={self.target_residual!r}; valid: {RESIDUALS}")
         if not (min(self.lr, self.lr_trans, self.target_lr, self.target_lr_trans) > 0
                 and 0 <= self.lr_final <= 1):
             raise ValueError("RealiseConfig: lr, lr_trans, target_lr, target_lr_trans must be > 0 "
@@ -168,17 +177,20 @@ def loss_terms(hm: HandModel, prims: PrimitiveSet, m_hat: jax.Array, q: jax.Arra
 
 
 def keypoint_targets(m_hat: jax.Array, prims: PrimitiveSet, kind: str = "mahalanobis",
-                     steps: int = 10, starts: int = 1) -> tuple[jax.Array, jax.Array]:
+                     steps: int = 10, starts: int = 1, residual: str = "both") -> tuple[jax.Array, jax.Array]:
     """Points whose field matches each row of a target field: m_hat [N, G] -> (t [N, 3] m,
     residual [N], the mean squared log1p misfit at t).
 
     Per keypoint i, Levenberg-Marquardt on the misfit of M_j(p) to M^_ij over the G primitives,
-    from the centres of its ``starts`` smallest M^_ij, each start in two forms of the residual,
-    log1p M - log1p M^ and (M - M^) / (1 + M^); the point of lowest log1p misfit is kept. A row of
-    the true field pins its point down (G distances in known frames). The log form recovers it on
-    thickened primitives (a sigma floor), the relative one on the fitted thin plates, where
-    log1p M has a cusp at each plate's plane (tests/test_realise.py).
+    from the centres of its ``starts`` smallest M^_ij, each start in the forms of the residual
+    that ``residual`` names (one of RESIDUALS; "both": log1p M - log1p M^ and (M - M^) / (1 + M^)); the
+    point of lowest log1p misfit is kept. A row of the true field pins its point down (G distances
+    in known frames). The log form recovers it on thickened primitives (a sigma floor), the
+    relative one on the fitted thin plates, where log1p M has a cusp at each plate's plane
+    (tests/test_realise.py); one form costs half of both.
     """
+    if residual not in RESIDUALS:
+        raise ValueError(f"keypoint_targets: residual={residual!r}; valid: {RESIDUALS}")
     lm = jnp.log1p(m_hat)
     field = lambda p: fields.field(p[None], prims, kind)[0]                      # [3] -> [G]
     log_res = lambda p, row: jnp.log1p(field(p)) - row
@@ -198,7 +210,8 @@ def keypoint_targets(m_hat: jax.Array, prims: PrimitiveSet, kind: str = "mahalan
         return p, jnp.mean(jnp.square(log_res(p, row)))
 
     def one(row, p0s):                                                           # [G], [C, 3]
-        p, r = zip(*(jax.vmap(lambda p0: solve(res, p0, row))(p0s) for res in (log_res, rel_res)))
+        forms = dict(log=(log_res,), relative=(rel_res,)).get(residual, (log_res, rel_res))
+        p, r = zip(*(jax.vmap(lambda p0: solve(res, p0, row))(p0s) for res in forms))
         p, r = jnp.concatenate(p), jnp.concatenate(r)                            # [2C, 3], [2C]
         k = jnp.argmin(r)
         return p[k], r[k]
@@ -256,7 +269,8 @@ def realise(hm: HandModel, prims: PrimitiveSet, m_hat: jax.Array, q0: jax.Array,
     q = project(jnp.asarray(q0, jnp.float32))
     extra, anchor = {}, (lambda q: 0.0)
     if cfg.target_steps > 0:
-        t, resid = keypoint_targets(m_hat, prims, cfg.field, cfg.target_lm_steps, cfg.target_starts)
+        t, resid = keypoint_targets(m_hat, prims, cfg.field, cfg.target_lm_steps, cfg.target_starts,
+                                   cfg.target_residual)
         # points the field does not pin down (misfit well above the typical one) count less
         med = jnp.median(resid) + 1e-12
         w = hm.weights * med / (resid + med)
