@@ -5,7 +5,7 @@
 # REF=1 first times the einsum field of before the fused form (bench_realise_ref.json), on the
 # same card, so the two arms compare. RESTARTS=K times K starts per grasp (bench_realise_r<K>.json).
 # TARGETS=1 first times the default, then the targets stage (target_steps=800 lambda_target=300,
-# bench_realise_targets.json) on the same card.
+# plus TSET, e.g. TSET=target_residual=log; bench_realise_targets.json) on the same card.
 set -uo pipefail
 source experiments/device/setup.sh   # wheels, paths, assets (when carried), device.txt
 t0=$(date +%s)
@@ -20,7 +20,7 @@ timeout ${TL:-240} python3 experiments/bench_realise.py --hands $H --restarts $K
   --batches ${BATCHES:-1000,100} --out $OUT/$N.json 2>&1 | grep -v Warn | tee $OUT/$N.log
 if [ "${TARGETS:-0}" = 1 ]; then
   timeout ${TL_T:-240} python3 experiments/bench_realise.py --hands $H --restarts $K --batches ${BATCHES:-1000,100} \
-    --set target_steps=800 lambda_target=300 --out $OUT/bench_realise_targets.json 2>&1 | grep -v Warn \
+    --set target_steps=800 lambda_target=300 ${TSET:-} --out $OUT/bench_realise_targets.json 2>&1 | grep -v Warn \
     | tee $OUT/bench_realise_targets.log
 fi
 echo "call wall $(( $(date +%s) - t0 )) s" | tee -a $OUT/device.txt
