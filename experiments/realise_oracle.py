@@ -38,7 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mango_jax import assets, fields, sim
+from mango_jax import assets, config as config_lib, fields, sim
 from mango_jax.assets import fileio
 from mango_jax.hands import handmodel
 from mango_jax.dataset import field_data as fd
@@ -56,17 +56,6 @@ def pick_rows(hg: fd.HandGrasps, n: int) -> np.ndarray:
             if rows and len(out) < n:
                 out.append(rows.pop(0))
     return np.asarray(out, np.int64)
-
-
-def parse_set(items: list[str]) -> dict:
-    kw = {}
-    types = {f.name: f.type for f in dataclasses.fields(RealiseConfig)}
-    for it in items:
-        k, v = it.split("=", 1)
-        if k not in types:
-            raise SystemExit(f"unknown RealiseConfig field {k!r}; valid: {sorted(types)}")
-        kw[k] = v if types[k] in ("str", str) else (int(v) if types[k] in ("int", int) else float(v))
-    return kw
 
 
 def git_commit() -> str:
@@ -262,11 +251,11 @@ def main(argv=None):
         from mango_jax.eval import ablations
         v = ablations.get(args.variant)
         cfg = ablations.eval_config(v, ablations_eval_base(), "").realise
-        cfg = dataclasses.replace(cfg, **parse_set(args.set))
+        cfg = config_lib.apply_overrides(cfg, args.set)
         prims_all = fields.with_sigma_floor(fd.load_primitives(objects, v.objects, args.primitives_root, v.g),
                                             dict(v.train).get("data.sigma_floor", 0.0))
     else:
-        cfg = RealiseConfig(**parse_set(args.set))
+        cfg = config_lib.apply_overrides(RealiseConfig(), args.set)
         prims_all = fd.load_primitives(objects, root=args.primitives_root)
     cfg.validate()
     hands_out = []
