@@ -99,7 +99,8 @@ class RealiseConfig:
     target_lm_steps: int = 10     # Levenberg-Marquardt iterations per keypoint
     target_starts: int = 1        # LM starts per keypoint: the centres of its smallest M^_ij
     # the fit's residual forms (RESIDUALS): "log" alone suffices on primitives with a sigma floor
-    # (the v3 release's 8 mm), "relative" on the thin plates as fitted; "both" is either at twice the cost
+    # (the v3 release's 8 mm), "relative" on the thin plates as fitted; "both" is either, at twice
+    # the fit's cost
     target_residual: str = "both"
 
     def validate(self) -> None:
@@ -212,7 +213,7 @@ def keypoint_targets(m_hat: jax.Array, prims: PrimitiveSet, kind: str = "mahalan
     def one(row, p0s):                                                           # [G], [C, 3]
         forms = dict(log=(log_res,), relative=(rel_res,)).get(residual, (log_res, rel_res))
         p, r = zip(*(jax.vmap(lambda p0: solve(res, p0, row))(p0s) for res in forms))
-        p, r = jnp.concatenate(p), jnp.concatenate(r)                            # [2C, 3], [2C]
+        p, r = jnp.concatenate(p), jnp.concatenate(r)                            # [F C, 3], [F C]: F forms
         k = jnp.argmin(r)
         return p[k], r[k]
 
