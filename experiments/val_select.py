@@ -46,15 +46,15 @@ def summarise(folder: str | Path) -> dict:
     return out
 
 
-def paired(base: str | Path, other: str | Path, hands: list[str]) -> dict:
+def paired(base: str | Path, other: str | Path, hands: list[str], split: str = "cmap.train") -> dict:
     """{hand: (both, base only, other only, neither)}: per-grasp C success of two folders whose
     grasp i of a file is drawn from the same keys (e.g. ``realise.restarts`` 1 and K), over the
-    (hand, object) files both have."""
+    (hand, object, seed) files of ``split`` both have."""
     out = {}
     for h in hands:
         n = np.zeros(4, int)
-        for f in sorted((Path(other) / h / "cmap.train").glob("*.npz")):
-            g = Path(base) / h / "cmap.train" / f.name
+        for f in sorted((Path(other) / h / split).glob("*.npz")):
+            g = Path(base) / h / split / f.name
             if not g.is_file():
                 continue
             a, b = np.load(g)["success_c"], np.load(f)["success_c"]

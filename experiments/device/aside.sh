@@ -13,6 +13,7 @@ P="mango_jax/data/gaussians/g64 mango_jax/data/gaussians/g128 mango_jax/data/gau
    experiments/results/gaussians_variants_sheet.png experiments/results/graspdata_baseline
    experiments/results/graspdata_candidates experiments/results/ablations_e10
    experiments/results/table1_v2 experiments/results/table1_v3 experiments/results/table1_v3r4
+   experiments/results/table1_tgt
    experiments/results/val_floor"
 # A staged field run (experiments/results/field_v2: the v2 encoder pair and the checkpoint, about 27 MB)
 # travels only to the call that resumes it, FIELD=1, which moves the package's v1 field release and
@@ -25,6 +26,7 @@ Q="experiments/results/fidelity.json experiments/results/gaussians_sheet.png
    experiments/results/gaussians_variants_sheet.png experiments/results/graspdata_baseline
    experiments/results/graspdata_candidates experiments/results/ablations_e10
    experiments/results/table1_v2 experiments/results/table1_v3 experiments/results/table1_v3r4
+   experiments/results/table1_tgt
    experiments/results/val_floor"
 [ "${FIELD:-0}" = 1 ] && OUTP="$P $F" || OUTP="$P $S"
 [ "${ABL:-0}" = 1 ] && [ "${FIELD:-0}" = 1 ] && { echo "aside.sh: ABL=1 and FIELD=1 exclude each other" >&2; exit 2; }
